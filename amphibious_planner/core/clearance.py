@@ -1,0 +1,82 @@
+"""
+Clearance of every rollout point at once: the dynamic window's obstacle-distance query.
+
+A straightforward DWA asks for the distance of K x T rollout points to every obstacle
+point.  Here the rollout points are binned into cells of ``resolution`` on a grid local to
+the rollouts; the exact distance (KD-tree over the voxel-reduced obstacle points) is asked
+once per *touched cell centre*, and a point inherits its cell's value.  The cost follows
+the area the rollouts sweep, not their number (2 000 rollouts touch the same cells as
+400) nor the cloud size (the tree is logarithmic).  Distances are 1-Lipschitz, so a
+point's true distance lies within +-resolution*sqrt(D)/2 of its cell's; wherever that
+band reaches the collision threshold the point is asked exactly, so collision decisions
+are exact (to the voxel reduction) and only the clearance used for *scoring* carries the
+small cell error.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .obstacles import ObstacleSet
+
+
+@dataclass(frozen=True)
+class RolloutClearance:
+    """
+    Per-point clearance of rollouts.
+
+    :ivar clearance: (K, T) float64, metres: distance to the nearest obstacle point minus
+        the robot radius, capped at ``cap`` (cell accuracy, exact near collisions).
+    :ivar collision: (K, T) bool: exact clearance below the safety margin.
+    """
+
+    clearance: np.ndarray
+    collision: np.ndarray
+
+
+def rollout_clearance(positions: np.ndarray, obstacles: ObstacleSet, radius: float,
+                      resolution: float, margin: float, cap: float,
+                      planar: bool) -> RolloutClearance:
+    """
+    Clearance and collision flags of every rollout point.
+
+    :param positions: (K, T, 3) float64, metres, planning frame.
+    :param obstacles: the cycle's obstacle set (same frame).
+    :param radius: robot radius, metres.
+    :param resolution: cell edge, metres.
+    :param margin: safety margin, metres: clearance < margin is a collision.
+    :param cap: clearances above this are reported as ``cap``, metres.
+    :param planar: True on land (z is constant, 2-D cells).
+    """
+    k, t, _ = positions.shape
+    if obstacles.tree is None:
+        return RolloutClearance(np.full((k, t), cap), np.zeros((k, t), dtype=bool))
+    flat = positions.reshape(-1, 3)
+    dims_used = 2 if planar else 3
+    lo = flat.min(axis=0)
+    cells = np.floor((flat - lo) / resolution).astype(np.int64)
+    if planar:
+        cells[:, 2] = 0
+    shape = cells.max(axis=0) + 1
+    lin = (cells[:, 0] * shape[1] + cells[:, 1]) * shape[2] + cells[:, 2]
+    touched = np.zeros(int(shape.prod()), dtype=bool)
+    touched[lin] = True
+    cell_ids = np.flatnonzero(touched)
+    centre_idx = np.stack(np.unravel_index(cell_ids, tuple(shape)), axis=1)
+    centres = lo + (centre_idx + 0.5) * resolution
+    if planar:
+        centres[:, 2] = flat[0, 2]
+    half_diag = 0.5 * resolution * np.sqrt(dims_used)
+    bound = cap + radius + half_diag
+    cell_dist = np.full(int(shape.prod()), np.inf)
+    cell_dist[cell_ids] = obstacles.distance(centres, upper_bound=bound)
+
+    dist = cell_dist[lin]
+    near = dist - half_diag - radius < margin
+    if near.any():
+        dist = dist.copy()
+        dist[near] = obstacles.distance(flat[near])
+    clearance = np.minimum(dist - radius, cap)
+    collision = np.zeros(len(flat), dtype=bool)
+    collision[near] = clearance[near] < margin
+    return RolloutClearance(clearance.reshape(k, t), collision.reshape(k, t))

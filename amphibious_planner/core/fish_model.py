@@ -1,0 +1,126 @@
+"""
+The simulated robot fish: medium-dependent first-order response under acceleration limits.
+
+Drives both the offline ``simulate`` loop and the ``fish_sim`` node.  The command
+(v surge, omega yaw rate, v_z heave; body frame) is followed with a first-order lag of
+time constant ``tau`` of the *true* medium, each change further limited by that medium's
+acceleration and braking limits and its velocity limits (physics does not read the
+planner's medium estimate).
+
+Height: out of the water the fish stands on the ground.  In the water region it is
+slightly negatively buoyant: it sinks at ``sink_rate`` on top of its own heave, rests on
+the bottom and follows its slope while in contact and not swimming up (so a crawling fish
+walks down the shore); otherwise it moves between bottom and surface.
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Dict, Optional
+
+import numpy as np
+
+from .dynamics import DynamicLimits
+from .world import World
+
+
+@dataclass(frozen=True)
+class FishParams:
+    """
+    Response time constants per medium, s; the sinking speed of the slightly negatively
+    buoyant body when it does not swim up, m/s; optional surge noise, m/s.
+    """
+
+    tau_land: float = 0.15
+    tau_water: float = 0.25
+    sink_rate: float = 0.02
+    velocity_noise_std: float = 0.0
+
+
+@dataclass
+class FishState:
+    """Pose (world frame) and body velocity."""
+
+    position: np.ndarray
+    yaw: float
+    v: float = 0.0
+    w: float = 0.0
+    vz: float = 0.0
+
+    def copy(self) -> 'FishState':
+        """Return an independent copy."""
+        return FishState(self.position.copy(), self.yaw, self.v, self.w, self.vz)
+
+
+def _toward(current: float, target: float, alpha: float, up: float, down: float) -> float:
+    """First-order step toward ``target``, with speeding-up/slowing-down rate limits.
+
+    ``up`` bounds a change that increases |v| and ``down`` one that decreases it.
+    """
+    delta = alpha * (target - current)
+    increasing = abs(current + delta) > abs(current)
+    bound = up if increasing else down
+    return current + float(np.clip(delta, -bound, bound))
+
+
+@dataclass
+class FishModel:
+    """Integrates :class:`FishState` in a :class:`World`."""
+
+    world: World
+    limits: Dict[str, DynamicLimits]
+    params: FishParams = field(default_factory=FishParams)
+    seed: Optional[int] = 0
+
+    def __post_init__(self):
+        self._rng = np.random.default_rng(self.seed)
+
+    def initial_state(self) -> FishState:
+        """The world's start pose at rest."""
+        return FishState(self.world.start.astype(float).copy(), float(self.world.start_yaw))
+
+    def true_medium(self, position: np.ndarray) -> str:
+        """'land' or 'water' at ``position`` (ground truth)."""
+        return str(self.world.medium_at(position[None])[0])
+
+    def step(self, s: FishState, command: np.ndarray, dt: float) -> FishState:
+        """
+        Advance by ``dt`` seconds under ``command`` = [v, omega, v_z].
+
+        Non-finite commands are treated as 0 (the fish stops rather than integrates NaN).
+        """
+        cmd = np.where(np.isfinite(command), command, 0.0)
+        medium = self.true_medium(s.position)
+        lim = self.limits[medium]
+        tau = self.params.tau_water if medium == 'water' else self.params.tau_land
+        alpha = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
+        v_cmd = float(np.clip(cmd[0], lim.min_speed, lim.max_speed))
+        w_cmd = float(np.clip(cmd[1], -lim.max_yaw_rate, lim.max_yaw_rate))
+        vz_cmd = float(np.clip(cmd[2], -lim.max_heave_speed, lim.max_heave_speed))
+        v = _toward(s.v, v_cmd, alpha, lim.max_accel * dt, lim.max_decel * dt)
+        w = _toward(s.w, w_cmd, alpha, lim.max_yaw_accel * dt, lim.max_yaw_accel * dt)
+        vz = _toward(s.vz, vz_cmd, alpha, lim.max_heave_accel * dt, lim.max_heave_accel * dt)
+        if self.params.velocity_noise_std > 0.0:
+            v += float(self._rng.normal(0.0, self.params.velocity_noise_std))
+        v = float(np.clip(v, lim.min_speed, lim.max_speed))
+        w = float(np.clip(w, -lim.max_yaw_rate, lim.max_yaw_rate))
+        vz = float(np.clip(vz, -lim.max_heave_speed, lim.max_heave_speed))
+
+        p = s.position.copy()
+        p[0] += v * dt * math.cos(s.yaw)
+        p[1] += v * dt * math.sin(s.yaw)
+        yaw = (s.yaw + w * dt + math.pi) % (2.0 * math.pi) - math.pi
+        ground_before = float(self.world.ground_z(s.position[None])[0])
+        ground = float(self.world.ground_z(p[None])[0])
+        wet = bool(self.world.in_water_region(p[None])[0])
+        if not wet:
+            p[2] = ground
+            vz = 0.0
+        else:
+            surface = self.world.water.surface_z
+            climb = vz - self.params.sink_rate
+            on_bottom = s.position[2] <= ground_before + 1e-3
+            if on_bottom and climb <= 0.0:
+                p[2] = ground
+            else:
+                p[2] = float(np.clip(s.position[2] + climb * dt, ground, surface))
+        return FishState(p, yaw, v, w, vz)

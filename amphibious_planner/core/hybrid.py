@@ -1,0 +1,227 @@
+"""
+The hybrid planner (paper Figure 6): improved APF for direction, dynamic window for motion.
+
+One :meth:`HybridPlanner.plan` call is one control cycle, the same in ``simulate`` and in
+the ``planner`` node:
+
+1. stop while there is no goal or the medium is unknown (Figure 6: "before the
+   environment is confirmed, the robot is in a static state");
+2. on land, plan in the horizontal plane through the robot: obstacle points within
+   ``land_height_band`` of it are flattened onto that plane and the goal's height is
+   ignored; under water, plan in 3-D;
+3. build this cycle's :class:`ObstacleSet` around the robot;
+4. improved APF: resultant force toward the current target (real or virtual goal); a
+   counteraction adds a virtual goal (eq. 18), inside d0 virtual goals are removed;
+5. heading target = ``lookahead`` metres along the resultant force (``dwa`` method: the
+   goal itself);
+6. dynamic window under the *active* limits picks the command; it is clamped once more
+   to the limits and checked finite before it leaves.
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional
+
+import numpy as np
+
+from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
+from .dynamics import DynamicLimits
+from .improved_field import ApfParams, improved_forces, VirtualGoalManager
+from .obstacles import ObstacleSet
+from .potentials import FieldForces
+
+# Status words (also published on planner/status).
+NO_GOAL = 'no_goal'
+MEDIUM_UNKNOWN = 'medium_unknown'
+GOAL_REACHED = 'goal_reached'
+TRACKING = 'tracking'
+ESCAPING = 'escaping_local_minimum'
+BRAKING = 'no_admissible_trajectory'
+UNREACHABLE = 'goal_unreachable'
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the planner needs besides the limits; built from the planner YAML."""
+
+    apf: ApfParams = field(default_factory=ApfParams)
+    dwa: DwaParams = field(default_factory=DwaParams)
+    robot_radius: float = 0.3
+    goal_tolerance: float = 0.2
+    voxel_size: float = 0.05
+    land_height_band: float = 0.5
+    control_period: float = 0.1
+
+    def crop_radius(self, limits: DynamicLimits) -> float:
+        """Obstacles beyond this distance cannot affect the APF or any rollout, m."""
+        reach = math.hypot(limits.max_speed, limits.max_heave_speed) * self.dwa.horizon_s
+        return (max(self.apf.rho0, reach + self.dwa.clearance_cap) + self.robot_radius
+                + 2.0 * self.voxel_size)
+
+
+@dataclass
+class PlanResult:
+    """One cycle's decision with everything needed for debugging and markers."""
+
+    command: np.ndarray
+    status: str
+    medium: str
+    target: Optional[np.ndarray] = None
+    heading_target: Optional[np.ndarray] = None
+    virtual_goal: Optional[np.ndarray] = None
+    forces: Optional[FieldForces] = None
+    window: Optional[WindowResult] = None
+    obstacle_points: int = 0
+    obstacle_count: int = 0
+    goal_distance: float = float('nan')
+    escapes: int = 0
+
+
+class HybridPlanner:
+    """
+    Stateful planner: holds the goal and the virtual-goal memory between cycles.
+
+    :param config: gains, sampling and geometry.
+    :param use_apf: True for the paper's hybrid method, False for the plain dynamic window
+        toward the goal (the ``dwa`` method).
+    """
+
+    def __init__(self, config: PlannerConfig, use_apf: bool = True):
+        self.config = config
+        self.use_apf = use_apf
+        self.goal: Optional[np.ndarray] = None
+        self.vgm = VirtualGoalManager(config.apf)
+
+    def set_config(self, config: PlannerConfig) -> None:
+        """Swap in a new configuration as a whole (takes effect next cycle)."""
+        self.config = config
+        self.vgm.set_params(config.apf)
+
+    def set_goal(self, goal: Optional[np.ndarray]) -> None:
+        """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
+        if goal is None:
+            self.goal = None
+            return
+        goal = np.asarray(goal, dtype=float).reshape(3)
+        if not np.isfinite(goal).all():
+            raise ValueError(f'goal must be finite, got {goal.tolist()}')
+        self.goal = goal
+        self.vgm.set_goal(goal)
+
+    def plan(self, state: RobotState, cloud: np.ndarray, medium: str,
+             limits: DynamicLimits, t: float) -> PlanResult:
+        """
+        One control cycle.
+
+        :param state: pose and velocity in the planning (odometry) frame.
+        :param cloud: (N, 3) float64 obstacle points, metres, same frame.
+        :param medium: 'land', 'water' or 'unknown'.
+        :param limits: the active limit set.
+        :param t: time, s (for the progress monitor).
+        """
+        cfg = self.config
+        zero = np.zeros(3)
+        if self.goal is None:
+            return PlanResult(zero, NO_GOAL, medium)
+        if medium not in ('land', 'water'):
+            return PlanResult(zero, MEDIUM_UNKNOWN, medium)
+        q = np.asarray(state.position, dtype=float)
+        goal_dist = float(np.linalg.norm(q - self.goal))
+        if goal_dist <= cfg.goal_tolerance:
+            return PlanResult(zero, GOAL_REACHED, medium, goal_distance=goal_dist)
+
+        planar = medium == 'land'
+        cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
+        goal = self.goal.copy()
+        if planar:
+            cloud = cloud[np.abs(cloud[:, 2] - q[2]) <= cfg.land_height_band].copy()
+            cloud[:, 2] = q[2]
+            goal[2] = q[2]
+        obstacles = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
+                                center=q, crop_radius=cfg.crop_radius(limits))
+
+        status = TRACKING
+        forces = None
+        virtual = None
+        target = goal
+        if self.use_apf:
+            forces, decision = self._field(q, goal, obstacles, t, planar)
+            target = decision.target
+            virtual = target.copy() if decision.virtual else None
+            if decision.exhausted:
+                return PlanResult(zero, UNREACHABLE, medium, target=target, forces=forces,
+                                  obstacle_points=len(obstacles),
+                                  obstacle_count=obstacles.obstacle_count,
+                                  goal_distance=goal_dist, escapes=self.vgm.escapes)
+            if decision.virtual:
+                status = ESCAPING
+            heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
+        else:
+            heading_target = goal
+
+        # A rollout that passes through the target itself needs no bearing score.
+        if heading_target is not target:
+            arrive = 0.0
+        elif virtual is None:
+            arrive = 0.5 * cfg.goal_tolerance
+        else:
+            arrive = cfg.apf.virtual_goal_tolerance
+        result = plan_window(state, limits, obstacles, heading_target, cfg.dwa,
+                             cfg.control_period, cfg.robot_radius, planar,
+                             arrive_radius=arrive)
+        command = clamp_command(result.command, limits, planar)
+        if result.index < 0:
+            status = BRAKING
+        return PlanResult(command, status, medium, target=target,
+                          heading_target=heading_target, virtual_goal=virtual,
+                          forces=forces, window=result, obstacle_points=len(obstacles),
+                          obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
+                          escapes=self.vgm.escapes)
+
+    def _field(self, q: np.ndarray, goal: np.ndarray, obstacles: ObstacleSet, t: float,
+               planar: bool):
+        """Forces toward the current target and the virtual-goal decision."""
+        cfg = self.config
+        p = cfg.apf
+        r = cfg.robot_radius
+        nearest = obstacles.nearest_per_obstacle(q, p.rho0 + r)
+        forces = improved_forces(q, self.vgm.target_for(q, planar), goal, nearest, p, r)
+
+        def clearance_of(points):
+            return obstacles.distance(points) - r
+
+        decision = self.vgm.decide(q, t, forces, clearance_of, planar)
+        if decision.counteracted and decision.virtual:
+            forces = improved_forces(q, decision.target, goal, nearest, p, r)
+        return forces, decision
+
+
+def _along(q: np.ndarray, force: np.ndarray, target: np.ndarray,
+           lookahead: float) -> np.ndarray:
+    """Point ``lookahead`` along the force (not past the target); the target if F = 0."""
+    n = float(np.linalg.norm(force))
+    dist = float(np.linalg.norm(target - q))
+    if n < 1e-9:
+        return target
+    if dist <= lookahead and float(force @ (target - q)) > 0.0:
+        # Near the target and the field points at it: aim at the target itself.
+        cos = float(force @ (target - q)) / (n * max(dist, 1e-12))
+        if cos > math.cos(math.radians(20.0)):
+            return target
+    return q + min(lookahead, max(dist, 1e-6)) * force / n
+
+
+def clamp_command(command: np.ndarray, limits: DynamicLimits, planar: bool) -> np.ndarray:
+    """
+    Force a command into the active limits; non-finite components become 0.
+
+    This is the last line before a command leaves the planner: whatever happened above,
+    the output is finite and inside the limits.
+    """
+    c = np.where(np.isfinite(command), command, 0.0).astype(float)
+    lo_v = min(limits.min_speed, limits.max_speed)
+    c[0] = float(np.clip(c[0], lo_v, limits.max_speed))
+    c[1] = float(np.clip(c[1], -limits.max_yaw_rate, limits.max_yaw_rate))
+    c[2] = 0.0 if planar else float(np.clip(c[2], -limits.max_heave_speed,
+                                            limits.max_heave_speed))
+    return c

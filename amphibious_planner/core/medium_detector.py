@@ -1,0 +1,112 @@
+"""
+Medium from pressure: land, water or unknown, with filtering, hysteresis and debounce.
+
+First link of the amphibious chain (paper, Figure 6: "before the environment is confirmed
+the robot is in a static state"): pressure -> depth -> low-pass -> hysteresis band ->
+debounce -> medium.  Depth is (p - p_atm) / (rho g).  The medium is ``unknown`` until the
+first decision, which needs ``debounce_s`` of consistent readings; afterwards it changes
+only when the filtered depth has been past the far threshold of the band for
+``debounce_s``, so noise around either threshold never flips it.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional
+
+from .world import GRAVITY
+
+UNKNOWN = 'unknown'
+LAND = 'land'
+WATER = 'water'
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    """Thresholds in metres of water, times in seconds, pressure in Pa."""
+
+    atmospheric_pressure: float = 101325.0
+    water_density: float = 1000.0
+    enter_water_depth: float = 0.20
+    exit_water_depth: float = 0.05
+    debounce_s: float = 0.5
+    filter_tau_s: float = 0.2
+
+    def problems(self) -> Optional[str]:
+        """Return why these parameters are unusable, or None."""
+        if self.exit_water_depth >= self.enter_water_depth:
+            return (f'exit_water_depth ({self.exit_water_depth}) must be below '
+                    f'enter_water_depth ({self.enter_water_depth})')
+        return None
+
+
+class MediumDetector:
+    """Stateful pressure-to-medium decision; feed it timestamped readings."""
+
+    def __init__(self, params: DetectorParams = DetectorParams()):
+        problem = params.problems()
+        if problem:
+            raise ValueError(problem)
+        self.params = params
+        self._medium = UNKNOWN
+        self._depth: Optional[float] = None
+        self._last_t: Optional[float] = None
+        self._candidate: Optional[str] = None
+        self._candidate_since = 0.0
+        self.switches = 0
+
+    @property
+    def medium(self) -> str:
+        """The current decision: 'land', 'water' or 'unknown'."""
+        return self._medium
+
+    @property
+    def depth(self) -> Optional[float]:
+        """The filtered depth estimate, m (None before the first reading)."""
+        return self._depth
+
+    def reset(self) -> None:
+        """Forget everything (e.g. after the clock jumped back)."""
+        self.__init__(self.params)
+
+    def update(self, pressure: float, t: float) -> str:
+        """
+        Take one reading and return the medium.
+
+        :param pressure: absolute pressure, Pa.  Non-finite readings are ignored.
+        :param t: time of the reading, s.  A reading older than the previous one resets
+            the filter timing (clock jump) but keeps the decided medium.
+        """
+        p = self.params
+        if not (math.isfinite(pressure) and math.isfinite(t)):
+            return self._medium
+        raw = (pressure - p.atmospheric_pressure) / (p.water_density * GRAVITY)
+        if self._depth is None or self._last_t is None or t < self._last_t:
+            self._depth = raw
+            self._candidate = None
+        else:
+            dt = t - self._last_t
+            alpha = 1.0 if p.filter_tau_s <= 0.0 else 1.0 - math.exp(-dt / p.filter_tau_s)
+            self._depth += alpha * (raw - self._depth)
+        self._last_t = t
+
+        d = self._depth
+        if self._medium == WATER:
+            wanted = LAND if d < p.exit_water_depth else WATER
+        elif self._medium == LAND:
+            wanted = WATER if d > p.enter_water_depth else LAND
+        else:
+            # First decision: the middle of the band separates the two.
+            wanted = WATER if d > 0.5 * (p.enter_water_depth + p.exit_water_depth) else LAND
+
+        if wanted == self._medium:
+            self._candidate = None
+            return self._medium
+        if wanted != self._candidate:
+            self._candidate = wanted
+            self._candidate_since = t
+        if t - self._candidate_since >= p.debounce_s:
+            if self._medium != UNKNOWN:
+                self.switches += 1
+            self._medium = wanted
+            self._candidate = None
+        return self._medium

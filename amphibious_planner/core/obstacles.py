@@ -1,0 +1,147 @@
+"""
+Obstacle points prepared for planning: cropped, reduced to voxels, grouped into obstacles.
+
+The planner's input is a raw cloud (perception, a LaserScan turned into points, a world's
+sampled surfaces).  One :class:`ObstacleSet` per control cycle turns it into:
+
+* ``points``: one point per occupied voxel (the mean of the samples in it), so every
+  later cost depends on the space the obstacles fill, not on how densely they were
+  sampled, and scales with the local scene rather than the cloud size;
+* ``labels``: an obstacle id per point.  Points whose cells (``merge_distance`` wide)
+  touch belong to one obstacle; gaps narrower than a cell always merge.  Each obstacle
+  repels from its nearest point (:mod:`potentials`), so a wall sampled every 1 cm pushes
+  exactly like the same wall sampled every 10 cm;
+* a KD-tree over ``points`` for exact distance queries.
+"""
+
+from typing import Optional
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+# Half of the 26-neighbourhood (the other half is the same edges reversed).
+_HALF_NEIGHBOURS = np.array([(dx, dy, dz)
+                             for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
+                             if (dx, dy, dz) > (0, 0, 0)], dtype=np.int64)
+
+
+def _encode(cells: np.ndarray):
+    """Map (N, 3) int64 cells to unique int64 codes; returns (codes, lo, dims)."""
+    lo = cells.min(axis=0) - 1
+    dims = cells.max(axis=0) - lo + 2
+    if float(dims[0]) * float(dims[1]) * float(dims[2]) >= 2.0 ** 62:
+        raise ValueError('obstacle cloud spans too many cells; crop it or use larger cells')
+    c = cells - lo
+    return (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2], lo, dims
+
+
+def voxel_reduce(points: np.ndarray, voxel: float):
+    """
+    Reduce points to one per voxel (the mean of that voxel's points).
+
+    :param points: (N, 3) float64, finite.
+    :return: (reduced (M, 3), counts (M,)).
+    """
+    if len(points) == 0:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    cells = np.floor(points / voxel).astype(np.int64)
+    codes, _, _ = _encode(cells)
+    _, inverse, counts = np.unique(codes, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    reduced = np.stack([np.bincount(inverse, weights=points[:, k]) for k in range(3)],
+                       axis=1) / counts[:, None]
+    return reduced, counts
+
+
+def group_obstacles(points: np.ndarray, cell: float) -> np.ndarray:
+    """
+    Label points by connectivity of their ``cell``-sized grid cells (26-neighbourhood).
+
+    :return: (M,) int64 obstacle ids 0..n-1.
+    """
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    cells = np.floor(points / cell).astype(np.int64)
+    codes, lo, dims = _encode(cells)
+    uniq, inverse = np.unique(codes, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    n = len(uniq)
+    ucells = np.stack(np.unravel_index(uniq, tuple(dims)), axis=1).astype(np.int64)
+    rows, cols = [np.arange(n)], [np.arange(n)]
+    for off in _HALF_NEIGHBOURS:
+        nb = ucells + off
+        nb_codes = (nb[:, 0] * dims[1] + nb[:, 1]) * dims[2] + nb[:, 2]
+        pos = np.searchsorted(uniq, nb_codes)
+        pos = np.minimum(pos, n - 1)
+        hit = uniq[pos] == nb_codes
+        rows.append(np.flatnonzero(hit))
+        cols.append(pos[hit])
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    graph = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(n, n))
+    _, cell_labels = connected_components(graph, directed=False)
+    return cell_labels[inverse].astype(np.int64)
+
+
+class ObstacleSet:
+    """
+    Obstacle points for one planning cycle (see module docstring).
+
+    :param points: (N, 3) float64, metres, in the planning frame.  Non-finite rows are
+        dropped.
+    :param voxel_size: voxel edge, metres.
+    :param merge_distance: obstacle grouping cell, metres.
+    :param center: with ``crop_radius``, keep only points within that radius of it.
+    """
+
+    def __init__(self, points: np.ndarray, voxel_size: float = 0.05,
+                 merge_distance: float = 0.3, center: Optional[np.ndarray] = None,
+                 crop_radius: Optional[float] = None):
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        self.raw_count = len(pts)
+        if center is not None and crop_radius is not None and len(pts):
+            d = pts - np.asarray(center, float)[None, :]
+            pts = pts[np.einsum('ij,ij->i', d, d) <= crop_radius * crop_radius]
+        self.points, self.counts = voxel_reduce(pts, voxel_size)
+        self.labels = group_obstacles(self.points, merge_distance)
+        self.obstacle_count = int(self.labels.max()) + 1 if len(self.labels) else 0
+        self.tree = cKDTree(self.points) if len(self.points) else None
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def distance(self, q: np.ndarray, upper_bound: float = np.inf) -> np.ndarray:
+        """
+        Distance from query points to the nearest obstacle point.
+
+        :param q: (Q, 3) float64, metres.
+        :return: (Q,) float64, metres; inf where nothing is within ``upper_bound``.
+        """
+        q = np.atleast_2d(q)
+        if self.tree is None:
+            return np.full(len(q), np.inf)
+        d, _ = self.tree.query(q, distance_upper_bound=upper_bound)
+        return d
+
+    def nearest_per_obstacle(self, q: np.ndarray, within: float) -> np.ndarray:
+        """
+        Each obstacle's point nearest to ``q``, for obstacles with a point within ``within``.
+
+        :param q: (3,) float64, metres.
+        :return: (n, 3) float64, one row per obstacle.
+        """
+        if self.tree is None:
+            return np.zeros((0, 3))
+        idx = np.asarray(self.tree.query_ball_point(q, within), dtype=np.int64)
+        if len(idx) == 0:
+            return np.zeros((0, 3))
+        diff = self.points[idx] - q
+        d2 = np.einsum('ij,ij->i', diff, diff)
+        lab = self.labels[idx]
+        order = np.lexsort((d2, lab))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = lab[order][1:] != lab[order][:-1]
+        return self.points[idx[order[first]]]

@@ -1,0 +1,277 @@
+"""
+Parameter schema: every tunable's name, default, range, unit and description, in one place.
+
+The nodes declare their ROS parameters from these specs (with descriptors and ranges), the
+offline tools load the same ``config/*.yaml`` files through :func:`load_params_file` and
+check them against the same ranges, so ``simulate`` and a ROS run plan with identical
+numbers.  Names are dotted (``apf.k_att``); in YAML they are nested mappings under
+``ros__parameters``.
+"""
+
+from dataclasses import dataclass, fields
+import math
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple
+
+import yaml
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: ``kind`` is 'float', 'int', 'bool' or 'string'."""
+
+    name: str
+    default: Any
+    description: str
+    kind: str = 'float'
+    low: Optional[float] = None
+    high: Optional[float] = None
+    read_only: bool = False
+
+    def check(self, value: Any) -> Any:
+        """Return ``value`` converted to this kind, or raise ValueError saying why."""
+        if self.kind == 'bool':
+            if not isinstance(value, bool):
+                raise ValueError(f'{self.name}: expected true/false, got {value!r}')
+            return value
+        if self.kind == 'string':
+            if not isinstance(value, str):
+                raise ValueError(f'{self.name}: expected a string, got {value!r}')
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f'{self.name}: expected a number, got {value!r}')
+        if self.kind == 'int':
+            if float(value) != int(value):
+                raise ValueError(f'{self.name}: expected an integer, got {value!r}')
+            value = int(value)
+        else:
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f'{self.name}: expected a finite number, got {value!r}')
+        if self.low is not None and value < self.low:
+            raise ValueError(f'{self.name}: {value} is below the minimum {self.low}')
+        if self.high is not None and value > self.high:
+            raise ValueError(f'{self.name}: {value} is above the maximum {self.high}')
+        return value
+
+
+def _f(name, default, low, high, description, read_only=False) -> ParamSpec:
+    return ParamSpec(name, float(default), description, 'float', low, high, read_only)
+
+
+def _i(name, default, low, high, description, read_only=False) -> ParamSpec:
+    return ParamSpec(name, int(default), description, 'int', low, high, read_only)
+
+
+# ----------------------------------------------------------------------------- planner
+APF_SPECS: Tuple[ParamSpec, ...] = (
+    _f('apf.k_att', 15.0, 0.0, 1e4, 'Attraction gain k_att (paper Table 2), N/m.'),
+    _f('apf.k_rep', 5.0, 0.0, 1e4, 'Repulsion gain k_rep (paper Table 2), N m^2.'),
+    _f('apf.rho0', 1.0, 0.05, 20.0,
+       'Obstacle influence distance rho0, m: no repulsion beyond this clearance.'),
+    _f('apf.d0', 3.0, 0.0, 50.0,
+       'Goal influence range d0, m: inside it the attraction has constant magnitude '
+       'k_att*d0 and virtual goals are dropped.'),
+    _f('apf.repulsion_fade_exponent', 2.0, 0.0, 8.0,
+       'n in the near-goal repulsion fade (rho_g/d0)^n (Ge & Cui 2000); 0 disables it.'),
+    _f('apf.step', 0.1, 0.001, 5.0,
+       'Point-robot APF step per iteration, m (paper Table 2: dt = 0.1).'),
+    _i('apf.max_iterations', 200, 1, 1000000,
+       'Iteration budget of the point-robot APF methods (paper Table 2).'),
+    _f('apf.counteraction_force_ratio', 0.05, 0.0, 1.0,
+       'Counteraction when |F| < ratio * |F_att| (resultant force vanishes).'),
+    _f('apf.progress_window_s', 20.0, 0.1, 600.0,
+       'Hybrid planner: counteraction when the distance to the current goal has not '
+       'improved by progress_epsilon within this time (oscillation), s.'),
+    _i('apf.stall_iterations', 20, 1, 100000,
+       'Point-robot APF methods: the same test over this many iterations.'),
+    _f('apf.progress_epsilon', 0.05, 0.0, 10.0,
+       'Minimum improvement of the goal distance within the progress window, m.'),
+    _f('apf.virtual_goal_offset', 3.0, 0.1, 100.0,
+       'Half side of the square of virtual goals centred on the goal, m.'),
+    _f('apf.virtual_goal_tolerance', 0.5, 0.01, 10.0,
+       'A virtual goal is released once the robot is this close to it, m.'),
+    _i('apf.max_virtual_goals', 12, 0, 10000,
+       'Most virtual goals used before the goal is declared unreachable.'),
+    _f('apf.obstacle_merge_distance', 0.15, 0.01, 5.0,
+       'Obstacle points in the same or neighbouring cells of this size form one '
+       'obstacle, which repels from its nearest point (density-independent repulsion), m.'),
+)
+
+DWA_SPECS: Tuple[ParamSpec, ...] = (
+    _i('dwa.v_samples', 20, 1, 1000, 'On land: surge speed samples across the window.'),
+    _i('dwa.w_samples', 21, 1, 1000, 'On land: yaw rate samples across the window.'),
+    _i('dwa.v_samples_3d', 10, 1, 1000, 'Under water: surge speed samples.'),
+    _i('dwa.w_samples_3d', 11, 1, 1000, 'Under water: yaw rate samples.'),
+    _i('dwa.vz_samples', 5, 1, 1000, 'Under water: heave speed samples.'),
+    _f('dwa.horizon_s', 3.0, 0.1, 30.0, 'Rollout horizon, s.'),
+    _f('dwa.rollout_dt', 0.1, 0.01, 1.0, 'Rollout integration step (eq. 19), s.'),
+    _f('dwa.heading_weight', 0.2, 0.0, 100.0, 'a: heading term weight (paper Table 2).'),
+    _f('dwa.distance_weight', 0.1, 0.0, 100.0, 'b: clearance term weight (paper Table 2).'),
+    _f('dwa.velocity_weight', 0.1, 0.0, 100.0, 'c: velocity term weight (paper Table 2).'),
+    _f('dwa.clearance_cap', 1.0, 0.01, 20.0,
+       'Clearances above this count as free in the distance term, m.'),
+    _f('dwa.lookahead', 1.0, 0.05, 20.0,
+       'Distance along the APF resultant force to the heading target, m.'),
+    _f('dwa.grid_resolution_2d', 0.025, 0.005, 0.5,
+       'Cell size of the local distance field on land, m.'),
+    _f('dwa.grid_resolution_3d', 0.05, 0.005, 0.5,
+       'Cell size of the local distance field under water, m.'),
+    _f('dwa.safety_margin', 0.05, 0.0, 2.0,
+       'Extra clearance, m, below which a rollout point counts as a collision; it must '
+       'cover the obstacle sampling and voxel error (about voxel_size).'),
+)
+
+PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + (
+    _f('control_rate', 10.0, 0.5, 200.0, 'Control loop rate, Hz.', read_only=True),
+    _f('robot_radius', 0.3, 0.01, 5.0, 'Robot radius for clearance, m.'),
+    _f('goal_tolerance', 0.2, 0.01, 10.0, 'Goal reached within this distance, m.'),
+    _f('voxel_size', 0.05, 0.005, 1.0,
+       'Obstacle clouds are reduced to one point per voxel of this size, m.'),
+    _f('land_height_band', 0.5, 0.0, 10.0,
+       'On land, obstacle points within this height of the robot are obstacles, m.'),
+)
+
+# ----------------------------------------------------------------------------- dynamics
+LIMIT_FIELDS = ('max_speed', 'min_speed', 'max_yaw_rate', 'max_accel', 'max_decel',
+                'max_yaw_accel', 'max_heave_speed', 'max_heave_accel')
+
+#: Defaults per medium.  Speeds and yaw rates: paper Table 1.  Accelerations are not in the
+#: paper; they follow from the fin's travelling wave (README, "Dynamics"): a new gait takes
+#: one wave period T = lambda / v_max to build up, so a = v_max / T = v_max^2 / lambda and
+#: alpha = w_max / T, with lambda = 0.20 m.  On land Coulomb friction (mu = 0.85) stops the
+#: fin at twice the rate it speeds up; in water the robot glides, braking = accelerating.
+LIMIT_DEFAULTS = {
+    'land': dict(max_speed=0.13, min_speed=0.0, max_yaw_rate=0.12, max_accel=0.0845,
+                 max_decel=0.169, max_yaw_accel=0.078, max_heave_speed=0.0,
+                 max_heave_accel=0.0),
+    'water': dict(max_speed=0.23, min_speed=0.0, max_yaw_rate=0.31, max_accel=0.2645,
+                  max_decel=0.2645, max_yaw_accel=0.3565, max_heave_speed=0.1,
+                  max_heave_accel=0.1),
+}
+
+_LIMIT_TEXT = {
+    'max_speed': ('Maximum surge speed, m/s.', 0.0, 10.0),
+    'min_speed': ('Minimum surge speed (negative allows reversing), m/s.', -10.0, 10.0),
+    'max_yaw_rate': ('Maximum yaw rate magnitude, rad/s.', 0.0, 10.0),
+    'max_accel': ('Maximum surge acceleration, m/s^2.', 0.0, 50.0),
+    'max_decel': ('Maximum surge deceleration (braking), m/s^2.', 0.0, 50.0),
+    'max_yaw_accel': ('Maximum yaw acceleration, rad/s^2.', 0.0, 50.0),
+    'max_heave_speed': ('Maximum heave speed magnitude (0 on land), m/s.', 0.0, 10.0),
+    'max_heave_accel': ('Maximum heave acceleration, m/s^2.', 0.0, 50.0),
+}
+
+
+def limit_specs(prefix: str) -> Tuple[ParamSpec, ...]:
+    """Specs of one limit set (``land``, ``water`` or ``active``)."""
+    base = LIMIT_DEFAULTS['land' if prefix == 'active' else prefix]
+    return tuple(_f(f'{prefix}.{k}', base[k], _LIMIT_TEXT[k][1], _LIMIT_TEXT[k][2],
+                    f'{prefix}: {_LIMIT_TEXT[k][0]}', read_only=(prefix == 'active'))
+                 for k in LIMIT_FIELDS)
+
+
+DYNAMICS_SPECS: Tuple[ParamSpec, ...] = limit_specs('land') + limit_specs('water') + (
+    _i('transition_steps', 20, 0, 100000,
+       'Control periods over which the active limits blend to the new medium '
+       '(paper section 5.2 compares 0 and 20).'),
+)
+
+# ----------------------------------------------------------------------------- detector
+DETECTOR_SPECS: Tuple[ParamSpec, ...] = (
+    _f('atmospheric_pressure', 101325.0, 50000.0, 150000.0,
+       'Pressure at the water surface, Pa (0 in calibrate mode means: measure it).'),
+    _f('water_density', 1000.0, 900.0, 1100.0, 'Water density, kg/m^3.'),
+    _f('enter_water_depth', 0.20, 0.0, 10.0, 'Depth above which the medium is water, m.'),
+    _f('exit_water_depth', 0.05, 0.0, 10.0,
+       'Depth below which the medium is land again (hysteresis), m.'),
+    _f('debounce_s', 0.5, 0.0, 60.0,
+       'A new medium must hold this long before it is reported, s.'),
+    _f('filter_tau_s', 0.2, 0.0, 60.0, 'Time constant of the depth low-pass filter, s.'),
+)
+
+SPECS_BY_SECTION = {
+    'planner': PLANNER_SPECS,
+    'dynamics_server': DYNAMICS_SPECS,
+    'environment_detector': DETECTOR_SPECS,
+}
+
+
+def defaults(specs: Iterable[ParamSpec]) -> Dict[str, Any]:
+    """Return {name: default} for ``specs``."""
+    return {s.name: s.default for s in specs}
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:
+    """Turn nested mappings into dotted names, as ROS parameter files do."""
+    out: Dict[str, Any] = {}
+    for k, v in tree.items():
+        name = f'{prefix}{k}'
+        if isinstance(v, Mapping):
+            out.update(flatten(v, name + '.'))
+        else:
+            out[name] = v
+    return out
+
+
+def ros_parameters(doc: Any, source: str) -> Dict[str, Any]:
+    """
+    Extract the flat parameters from a ROS 2 parameter file's parsed YAML.
+
+    Accepts ``<node or /**>: {ros__parameters: {...}}`` with any number of node keys
+    (later keys win) or a bare mapping of parameters.
+    """
+    if not isinstance(doc, Mapping):
+        raise ValueError(f'{source}: expected a mapping at the top level')
+    out: Dict[str, Any] = {}
+    found = False
+    for value in doc.values():
+        if isinstance(value, Mapping) and 'ros__parameters' in value:
+            out.update(flatten(value['ros__parameters'] or {}))
+            found = True
+    return out if found else flatten(doc)
+
+
+def resolve(specs: Iterable[ParamSpec], values: Mapping[str, Any], source: str,
+            strict: bool = True) -> Dict[str, Any]:
+    """
+    Return defaults overridden by ``values``, each checked against its spec.
+
+    :raises ValueError: naming the source and the parameter, for an unknown name (when
+        ``strict``) or a value of the wrong type or out of range.
+    """
+    specs = list(specs)
+    by_name = {s.name: s for s in specs}
+    out = defaults(specs)
+    for name, value in values.items():
+        spec = by_name.get(name)
+        if spec is None:
+            if strict:
+                raise ValueError(f'{source}: unknown parameter {name!r}')
+            continue
+        try:
+            out[name] = spec.check(value)
+        except ValueError as e:
+            raise ValueError(f'{source}: {e}') from None
+    return out
+
+
+def load_params_file(path: str) -> Dict[str, Any]:
+    """Read a ROS 2 parameter YAML file into flat {dotted name: value}."""
+    try:
+        with open(path, 'r', encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except OSError as e:
+        raise ValueError(f'{path}: cannot read: {e.strerror or e}') from None
+    except yaml.YAMLError as e:
+        raise ValueError(f'{path}: not valid YAML ({e})') from None
+    return ros_parameters(doc or {}, path)
+
+
+def build(cls, values: Mapping[str, Any], prefix: str = ''):
+    """Construct the frozen dataclass ``cls`` from ``values[prefix + field]``."""
+    return cls(**{f.name: values[prefix + f.name] for f in fields(cls)
+                  if prefix + f.name in values})
+
+
+def spec_names(specs: Iterable[ParamSpec]) -> List[str]:
+    """Return the names of ``specs`` in order."""
+    return [s.name for s in specs]

@@ -1,0 +1,76 @@
+"""
+Simulated perception: obstacle surface points within a sensor range.
+
+The simulator (offline ``simulate`` and the ``fish_sim`` node) samples every obstacle's
+surface once at ``resolution`` and, each cycle, returns the samples within ``range`` of
+the robot, optionally with Gaussian noise from a seeded generator.  There is no
+occlusion: a range-limited omnidirectional sensor (sonar ring / lidar without shadows),
+which is what the planner is tested against; the planner itself never assumes it.
+"""
+
+import math
+from typing import Optional
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .world import World
+
+
+def sample_sphere(center: np.ndarray, radius: float, resolution: float) -> np.ndarray:
+    """Fibonacci-lattice samples on a sphere, spacing about ``resolution``; (n, 3)."""
+    n = max(8, int(math.ceil(4.0 * math.pi * radius * radius / (resolution * resolution))))
+    i = np.arange(n) + 0.5
+    phi = np.arccos(1.0 - 2.0 * i / n)
+    theta = math.pi * (1.0 + 5.0 ** 0.5) * i
+    return center + radius * np.stack([np.cos(theta) * np.sin(phi),
+                                       np.sin(theta) * np.sin(phi), np.cos(phi)], axis=1)
+
+
+def sample_cylinder(center_xy: np.ndarray, radius: float, z_lo: float, z_hi: float,
+                    resolution: float) -> np.ndarray:
+    """Samples on a vertical cylinder's side between two heights; (n, 3)."""
+    n_t = max(8, int(math.ceil(2.0 * math.pi * radius / resolution)))
+    ang = 2.0 * math.pi * np.arange(n_t) / n_t
+    if z_hi - z_lo < 1e-9:
+        zs = np.array([z_lo])
+    else:
+        zs = np.linspace(z_lo, z_hi, max(2, int(math.ceil((z_hi - z_lo) / resolution)) + 1))
+    ring = np.stack([center_xy[0] + radius * np.cos(ang),
+                     center_xy[1] + radius * np.sin(ang)], axis=1)
+    return np.concatenate([np.hstack([ring, np.full((n_t, 1), z)]) for z in zs])
+
+
+def world_surface_points(world: World, resolution: float) -> np.ndarray:
+    """Every obstacle surface of ``world`` sampled at ``resolution``; (N, 3) metres."""
+    parts = [np.zeros((0, 3))]
+    for s in world.spheres:
+        parts.append(sample_sphere(s[:3], s[3], resolution))
+    z_lo, z_hi = (0.0, 0.0) if world.is_planar else (world.bounds[0, 2], world.bounds[1, 2])
+    for c in world.cylinders:
+        parts.append(sample_cylinder(c[:2], c[2], z_lo, z_hi, resolution))
+    parts.append(world.points)
+    return np.concatenate(parts)
+
+
+class SimulatedSensor:
+    """Range-limited obstacle sensing against a world's sampled surfaces."""
+
+    def __init__(self, world: World, sensor_range: float = 3.0, resolution: float = 0.05,
+                 noise_std: float = 0.0, seed: Optional[int] = 0):
+        self.world = world
+        self.sensor_range = float(sensor_range)
+        self.noise_std = float(noise_std)
+        self.surface = world_surface_points(world, resolution)
+        self._tree = cKDTree(self.surface) if len(self.surface) else None
+        self._rng = np.random.default_rng(seed)
+
+    def sense(self, position: np.ndarray) -> np.ndarray:
+        """Return (M, 3) obstacle points within range of ``position`` (world frame)."""
+        if self._tree is None:
+            return np.zeros((0, 3))
+        idx = self._tree.query_ball_point(np.asarray(position, float), self.sensor_range)
+        pts = self.surface[np.sort(np.asarray(idx, dtype=np.int64))]
+        if self.noise_std > 0.0 and len(pts):
+            pts = pts + self._rng.normal(0.0, self.noise_std, pts.shape)
+        return pts

@@ -1,0 +1,444 @@
+"""
+World model: world-file loading and validation, obstacle geometry, medium and pressure.
+
+A world (DESIGN.md, "World files") is the ground truth that the simulator and the offline
+tools run against; the planner itself never sees it, only the perception built from it.
+
+Terrain: land is flat ground at the water's surface height (z = 0 without water).  Inside
+the water polygon the bottom falls from the shoreline at ``shore_slope`` (rise over run)
+until it reaches ``depth``, so a crawling fish walks down the shore into deep water instead
+of stepping off a cliff, and the pressure rises smoothly while it does.
+"""
+
+from dataclasses import dataclass, field
+import math
+import os
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import yaml
+
+#: Water density, kg/m^3, and gravity, m/s^2, for the hydrostatic pressure.
+WATER_DENSITY = 1000.0
+GRAVITY = 9.80665
+ATMOSPHERIC_PRESSURE = 101325.0  # Pa
+
+
+class WorldError(ValueError):
+    """A world file that cannot be used, with the file, the key and what was expected."""
+
+    def __init__(self, source: str, key: str, message: str):
+        self.source = source
+        self.key = key
+        super().__init__(f'{source}: {key}: {message}')
+
+
+@dataclass(frozen=True)
+class Water:
+    """
+    The water body: a vertical prism over a polygon.
+
+    :param polygon: (V, 2) float64, metres, the shoreline in the world frame.
+    :param surface_z: metres, height of the free surface.
+    :param depth: metres, depth of the flat bottom below the surface.
+    :param shore_slope: rise over run of the bottom near the shoreline.
+    """
+
+    polygon: np.ndarray
+    surface_z: float = 0.0
+    depth: float = 3.0
+    shore_slope: float = 0.5
+
+
+@dataclass(frozen=True)
+class World:
+    """
+    A validated world.
+
+    Obstacles are kept as arrays by type so that every query is vectorised.
+    Shapes: ``spheres`` (S, 4) [x, y, z, r]; ``cylinders`` (C, 3) [x, y, r] (vertical,
+    infinite height); ``points`` (P, 3) with ``point_groups`` (P,) int, the index of the
+    world-file entry each point came from.
+    """
+
+    name: str
+    start: np.ndarray
+    start_yaw: float
+    goal: np.ndarray
+    goal_tolerance: float
+    robot_radius: float
+    spheres: np.ndarray
+    cylinders: np.ndarray
+    points: np.ndarray
+    point_groups: np.ndarray
+    water: Optional[Water]
+    bounds: np.ndarray  # (2, 3): min and max corner
+    source: str = '<memory>'
+    obstacle_labels: Tuple[str, ...] = field(default=())
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def is_planar(self) -> bool:
+        """Return True for a 2-D world: no water and every z equal to 0."""
+        if self.water is not None:
+            return False
+        zs = [self.start[2], self.goal[2]]
+        zs += list(self.spheres[:, 2]) + list(self.points[:, 2])
+        return bool(np.allclose(zs, 0.0)) if zs else True
+
+    @property
+    def obstacle_count(self) -> int:
+        """Return the number of world-file obstacle entries."""
+        n_groups = int(self.point_groups.max()) + 1 if len(self.point_groups) else 0
+        return len(self.spheres) + len(self.cylinders) + n_groups
+
+    def obstacle_distances(self, q: np.ndarray) -> np.ndarray:
+        """
+        Distance from points to each obstacle's surface (negative inside).
+
+        :param q: (N, 3) float64, metres.
+        :return: (N, n_obstacles) float64, metres, columns in ``obstacle_labels`` order.
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        cols = []
+        if len(self.spheres):
+            d = np.linalg.norm(q[:, None, :] - self.spheres[None, :, :3], axis=2)
+            cols.append(d - self.spheres[None, :, 3])
+        if len(self.cylinders):
+            d = np.linalg.norm(q[:, None, :2] - self.cylinders[None, :, :2], axis=2)
+            cols.append(d - self.cylinders[None, :, 2])
+        if len(self.points):
+            d = np.linalg.norm(q[:, None, :] - self.points[None, :, :], axis=2)
+            n_groups = int(self.point_groups.max()) + 1
+            per_group = np.full((len(q), n_groups), np.inf)
+            for g in range(n_groups):
+                per_group[:, g] = d[:, self.point_groups == g].min(axis=1)
+            cols.append(per_group)
+        if not cols:
+            return np.full((len(q), 0), np.inf)
+        return np.concatenate(cols, axis=1)
+
+    def clearance(self, q: np.ndarray) -> np.ndarray:
+        """
+        Clearance of the robot (a sphere of ``robot_radius``) at positions ``q``.
+
+        :param q: (N, 3) or (3,) float64, metres.
+        :return: (N,) float64, metres; negative means collision.  +inf without obstacles.
+        """
+        d = self.obstacle_distances(q)
+        if d.shape[1] == 0:
+            return np.full(d.shape[0], np.inf)
+        return d.min(axis=1) - self.robot_radius
+
+    # ------------------------------------------------------------------ water
+    def in_water_region(self, xy: np.ndarray) -> np.ndarray:
+        """Return (N,) bool: the horizontal position lies inside the water polygon."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))[:, :2]
+        if self.water is None:
+            return np.zeros(len(xy), dtype=bool)
+        return points_in_polygon(xy, self.water.polygon)
+
+    def ground_z(self, xy: np.ndarray) -> np.ndarray:
+        """
+        Terrain height under horizontal positions: the ground on land, the bottom in water.
+
+        :param xy: (N, 2) or (N, 3) float64, metres.
+        :return: (N,) float64, metres.
+        """
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))[:, :2]
+        if self.water is None:
+            return np.zeros(len(xy))
+        w = self.water
+        z = np.full(len(xy), w.surface_z)
+        inside = points_in_polygon(xy, w.polygon)
+        if inside.any():
+            edge = distance_to_polygon_edges(xy[inside], w.polygon)
+            z[inside] = w.surface_z - np.minimum(w.depth, w.shore_slope * edge)
+        return z
+
+    def depth_at(self, q: np.ndarray) -> np.ndarray:
+        """Return (N,) metres below the water surface (0 on land or above the surface)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if self.water is None:
+            return np.zeros(len(q))
+        inside = self.in_water_region(q)
+        return np.where(inside, np.maximum(0.0, self.water.surface_z - q[:, 2]), 0.0)
+
+    def pressure_at(self, q: np.ndarray,
+                    atmospheric: float = ATMOSPHERIC_PRESSURE) -> np.ndarray:
+        """Return (N,) Pa: atmospheric plus hydrostatic pressure at positions ``q``."""
+        return atmospheric + WATER_DENSITY * GRAVITY * self.depth_at(q)
+
+    def medium_at(self, q: np.ndarray) -> np.ndarray:
+        """Return (N,) array of 'land' / 'water': the true medium (for ground truth)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        wet = self.in_water_region(q)
+        if self.water is not None:
+            wet &= q[:, 2] < self.water.surface_z - 1e-9
+        return np.where(wet, 'water', 'land')
+
+    def feasible_z(self, q: np.ndarray) -> np.ndarray:
+        """
+        Project positions onto where the robot can be: on the ground on land, between the
+        bottom and the surface in water.
+
+        :param q: (N, 3) float64, metres.
+        :return: (N, 3) float64, metres.
+        """
+        q = np.array(np.atleast_2d(q), dtype=float)
+        ground = self.ground_z(q)
+        wet = self.in_water_region(q)
+        top = np.where(wet, self.water.surface_z if self.water is not None else 0.0, ground)
+        q[:, 2] = np.clip(q[:, 2], ground, top)
+        return q
+
+
+# ---------------------------------------------------------------------- polygon helpers
+def points_in_polygon(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """
+    Even-odd ray casting for many points at once.
+
+    :param xy: (N, 2) float64.
+    :param polygon: (V, 2) float64, vertices in order (closed implicitly).
+    :return: (N,) bool.
+    """
+    x = xy[:, 0:1]
+    y = xy[:, 1:2]
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    straddle = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+    dy = b[:, 1] - a[:, 1]
+    safe_dy = np.where(dy == 0.0, 1.0, dy)
+    x_cross = a[None, :, 0] + (y - a[None, :, 1]) * (b[:, 0] - a[:, 0])[None, :] / safe_dy
+    hits = straddle & (x < x_cross)
+    return (np.count_nonzero(hits, axis=1) % 2) == 1
+
+
+def distance_to_polygon_edges(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Return (N,) distance from each point to the nearest polygon edge, metres."""
+    a = polygon[None, :, :]
+    b = np.roll(polygon, -1, axis=0)[None, :, :]
+    p = xy[:, None, :]
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=2), 1e-12),
+                0.0, 1.0)
+    closest = a + t[:, :, None] * ab
+    return np.linalg.norm(p - closest, axis=2).min(axis=1)
+
+
+# ---------------------------------------------------------------------- loading
+_TOP_KEYS = {'name', 'start', 'goal', 'robot', 'obstacles', 'water', 'bounds'}
+_REQUIRED = {'start', 'goal'}
+
+
+class _Reader:
+    """Typed access into the parsed YAML with errors that name the file and key."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, message: str):
+        raise WorldError(self.source, key, message)
+
+    def mapping(self, value: Any, key: str, allowed: set,
+                required: Sequence[str] = ()) -> Dict[str, Any]:
+        if not isinstance(value, dict):
+            self.fail(key, f'expected a mapping, got {type(value).__name__}')
+        unknown = sorted(set(value) - allowed)
+        if unknown:
+            self.fail(f'{key}.{unknown[0]}' if key else unknown[0],
+                      f'unknown key (allowed: {", ".join(sorted(allowed))})')
+        for r in required:
+            if r not in value:
+                self.fail(f'{key}.{r}' if key else r, 'missing required key')
+        return value
+
+    def number(self, value: Any, key: str, positive: bool = False,
+               non_negative: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f'expected a number, got {value!r}')
+        v = float(value)
+        if not math.isfinite(v):
+            self.fail(key, f'expected a finite number, got {value!r}')
+        if positive and v <= 0.0:
+            self.fail(key, f'expected a number > 0, got {value!r}')
+        if non_negative and v < 0.0:
+            self.fail(key, f'expected a number >= 0, got {value!r}')
+        return v
+
+    def vector(self, value: Any, key: str, sizes: Sequence[int] = (3,)) -> np.ndarray:
+        if not isinstance(value, (list, tuple)) or len(value) not in sizes:
+            want = ' or '.join(f'a list of {n} numbers' for n in sizes)
+            self.fail(key, f'expected {want}, got {value!r}')
+        return np.array([self.number(v, f'{key}[{i}]') for i, v in enumerate(value)])
+
+
+def load_world(path: str) -> World:
+    """
+    Load and validate a world file.
+
+    :param path: path to a YAML world file.
+    :return: the validated :class:`World`.
+    :raises WorldError: on any problem, naming the file, the key and what was expected.
+    """
+    source = os.path.basename(path)
+    try:
+        with open(path, 'r', encoding='utf-8') as f:
+            text = f.read()
+    except OSError as e:
+        raise WorldError(source, '<file>', f'cannot read: {e.strerror or e}') from None
+    return parse_world(text, source=source,
+                       default_name=os.path.splitext(os.path.basename(path))[0])
+
+
+def parse_world(text: str, source: str = '<string>', default_name: str = 'world') -> World:
+    """Parse and validate world-file YAML text (see :func:`load_world`)."""
+    r = _Reader(source)
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, 'problem_mark', None)
+        where = f'line {mark.line + 1}' if mark is not None else '<yaml>'
+        raise WorldError(source, where, f'not valid YAML ({getattr(e, "problem", e)})') \
+            from None
+    if doc is None:
+        r.fail('<file>', 'empty world file')
+    doc = r.mapping(doc, '', _TOP_KEYS, _REQUIRED)
+
+    name = doc.get('name', default_name)
+    if not isinstance(name, str) or not name:
+        r.fail('name', f'expected a non-empty string, got {name!r}')
+
+    start = r.mapping(doc['start'], 'start', {'position', 'yaw'}, ['position'])
+    start_pos = r.vector(start['position'], 'start.position')
+    start_yaw = r.number(start.get('yaw', 0.0), 'start.yaw')
+
+    goal = r.mapping(doc['goal'], 'goal', {'position', 'tolerance'}, ['position'])
+    goal_pos = r.vector(goal['position'], 'goal.position')
+    tol = r.number(goal.get('tolerance', 0.2), 'goal.tolerance', positive=True)
+
+    robot = r.mapping(doc.get('robot', {}) or {}, 'robot', {'radius'})
+    radius = r.number(robot.get('radius', 0.3), 'robot.radius', positive=True)
+
+    spheres: List[List[float]] = []
+    cylinders: List[List[float]] = []
+    points: List[np.ndarray] = []
+    groups: List[np.ndarray] = []
+    labels_s, labels_c, labels_p = [], [], []
+    obstacles = doc.get('obstacles', []) or []
+    if not isinstance(obstacles, list):
+        r.fail('obstacles', f'expected a list, got {type(obstacles).__name__}')
+    for i, ob in enumerate(obstacles):
+        key = f'obstacles[{i}]'
+        if not isinstance(ob, dict) or 'type' not in ob:
+            r.fail(key, 'expected a mapping with a "type" (sphere, cylinder, points)')
+        kind = ob['type']
+        if kind == 'sphere':
+            ob = r.mapping(ob, key, {'type', 'center', 'radius'}, ['center', 'radius'])
+            c = r.vector(ob['center'], f'{key}.center')
+            rad = r.number(ob['radius'], f'{key}.radius', positive=True)
+            spheres.append([*c, rad])
+            labels_s.append(f'{key} (sphere)')
+        elif kind == 'cylinder':
+            ob = r.mapping(ob, key, {'type', 'center', 'radius'}, ['center', 'radius'])
+            c = r.vector(ob['center'], f'{key}.center', sizes=(2,))
+            rad = r.number(ob['radius'], f'{key}.radius', positive=True)
+            cylinders.append([*c, rad])
+            labels_c.append(f'{key} (cylinder)')
+        elif kind == 'points':
+            ob = r.mapping(ob, key, {'type', 'points'}, ['points'])
+            pts = ob['points']
+            if not isinstance(pts, list) or not pts:
+                r.fail(f'{key}.points', 'expected a non-empty list of [x, y, z]')
+            arr = np.array([r.vector(p, f'{key}.points[{j}]') for j, p in enumerate(pts)])
+            groups.append(np.full(len(arr), len(points), dtype=int))
+            points.append(arr)
+            labels_p.append(f'{key} (points)')
+        else:
+            r.fail(f'{key}.type', f'expected sphere, cylinder or points, got {kind!r}')
+
+    water = None
+    if doc.get('water') is not None:
+        wd = r.mapping(doc['water'], 'water', {'polygon', 'surface_z', 'depth', 'shore_slope'},
+                       ['polygon'])
+        poly = wd['polygon']
+        if not isinstance(poly, list) or len(poly) < 3:
+            r.fail('water.polygon', 'expected a list of at least 3 [x, y] vertices')
+        poly_arr = np.array([r.vector(p, f'water.polygon[{j}]', sizes=(2,))
+                             for j, p in enumerate(poly)])
+        area = 0.5 * abs(np.dot(poly_arr[:, 0], np.roll(poly_arr[:, 1], -1))
+                         - np.dot(poly_arr[:, 1], np.roll(poly_arr[:, 0], -1)))
+        if area < 1e-9:
+            r.fail('water.polygon', 'polygon has zero area')
+        water = Water(polygon=poly_arr,
+                      surface_z=r.number(wd.get('surface_z', 0.0), 'water.surface_z'),
+                      depth=r.number(wd.get('depth', 3.0), 'water.depth', positive=True),
+                      shore_slope=r.number(wd.get('shore_slope', 0.5), 'water.shore_slope',
+                                           positive=True))
+
+    sph = np.array(spheres, dtype=float).reshape(-1, 4)
+    cyl = np.array(cylinders, dtype=float).reshape(-1, 3)
+    pts_arr = np.concatenate(points) if points else np.zeros((0, 3))
+    grp_arr = np.concatenate(groups) if groups else np.zeros(0, dtype=int)
+
+    if doc.get('bounds') is not None:
+        bd = r.mapping(doc['bounds'], 'bounds', {'min', 'max'}, ['min', 'max'])
+        lo = r.vector(bd['min'], 'bounds.min')
+        hi = r.vector(bd['max'], 'bounds.max')
+        if np.any(hi < lo):
+            r.fail('bounds', f'max {hi.tolist()} is below min {lo.tolist()}')
+    else:
+        lo, hi = _default_bounds(start_pos, goal_pos, sph, cyl, pts_arr, water)
+
+    world = World(name=name, start=start_pos, start_yaw=start_yaw, goal=goal_pos,
+                  goal_tolerance=tol, robot_radius=radius, spheres=sph, cylinders=cyl,
+                  points=pts_arr, point_groups=grp_arr, water=water,
+                  bounds=np.stack([lo, hi]), source=source,
+                  obstacle_labels=tuple(labels_s + labels_c + labels_p))
+    _check_pose(r, world, 'start.position', start_pos)
+    _check_pose(r, world, 'goal.position', goal_pos)
+    return world
+
+
+def _default_bounds(start, goal, sph, cyl, pts, water) -> Tuple[np.ndarray, np.ndarray]:
+    """Bounding box of everything in the world, padded by 2 m horizontally."""
+    stack = [start[None], goal[None]]
+    if len(sph):
+        stack += [sph[:, :3] - sph[:, 3:4], sph[:, :3] + sph[:, 3:4]]
+    if len(cyl):
+        z = np.zeros((len(cyl), 1))
+        stack += [np.hstack([cyl[:, :2] - cyl[:, 2:3], z]),
+                  np.hstack([cyl[:, :2] + cyl[:, 2:3], z])]
+    if len(pts):
+        stack.append(pts)
+    if water is not None:
+        z = np.full((len(water.polygon), 1), water.surface_z)
+        stack += [np.hstack([water.polygon, z]), np.hstack([water.polygon, z - water.depth])]
+    allp = np.concatenate(stack)
+    pad = np.array([2.0, 2.0, 0.5])
+    return allp.min(axis=0) - pad, allp.max(axis=0) + pad
+
+
+def _check_pose(r: _Reader, world: World, key: str, pos: np.ndarray) -> None:
+    """Reject a start or goal out of bounds, in collision or off the terrain."""
+    lo, hi = world.bounds
+    if np.any(pos < lo - 1e-9) or np.any(pos > hi + 1e-9):
+        r.fail(key, f'{pos.tolist()} is outside the world bounds '
+                    f'{lo.tolist()} .. {hi.tolist()}')
+    d = world.obstacle_distances(pos[None])[0]
+    if len(d):
+        i = int(np.argmin(d))
+        if d[i] < world.robot_radius:
+            where = 'inside' if d[i] < 0 else f'{d[i]:.3f} m from'
+            r.fail(key, f'{pos.tolist()} is {where} {world.obstacle_labels[i]}, closer than '
+                        f'the robot radius {world.robot_radius} m')
+    ground = float(world.ground_z(pos[None])[0])
+    wet = bool(world.in_water_region(pos[None])[0])
+    if wet:
+        top = world.water.surface_z
+        if pos[2] < ground - 1e-6 or pos[2] > top + 1e-6:
+            r.fail(key, f'z = {pos[2]} is outside the water column here '
+                        f'[{ground:.3f}, {top:.3f}] (bottom .. surface)')
+    elif abs(pos[2] - ground) > 1e-6:
+        r.fail(key, f'z = {pos[2]} is off the ground: on land the robot stands at '
+                    f'z = {ground}')

@@ -1,0 +1,1 @@
+"""Command-line programs: offline simulation, paper reproduction."""

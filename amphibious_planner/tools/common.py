@@ -1,0 +1,72 @@
+"""
+Shared command-line plumbing of the offline tools: config loading and error exits.
+
+Exit status 2 with one line on stderr for anything the user gave wrong (world file,
+parameter file, argument), as DESIGN.md asks of ``simulate``.
+"""
+
+import argparse
+import sys
+from typing import Any, Dict, NoReturn, Optional
+
+from ..core.config import load_section, planner_problems, planner_config
+from ..core.world import load_world, World, WorldError
+from ..resources import config_path, world_path
+
+
+class UsageError(Exception):
+    """A user mistake: reported on one line, exit status 2."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that reports errors on one line with exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f'{self.prog}: error: {message}\n')
+        sys.exit(2)
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """--params / --dynamics / --detector: the YAML files the nodes load too."""
+    parser.add_argument('--params', metavar='FILE', default=None,
+                        help='planner parameter YAML (default: the installed '
+                             'config/planner.yaml)')
+    parser.add_argument('--dynamics', metavar='FILE', default=None,
+                        help='dynamics parameter YAML (default: config/dynamics.yaml)')
+    parser.add_argument('--detector', metavar='FILE', default=None,
+                        help='detector parameter YAML (default: '
+                             'config/environment_detector.yaml)')
+
+
+def load_configs(args: argparse.Namespace) -> Dict[str, Dict[str, Any]]:
+    """Resolve the three parameter sections, raising UsageError on a bad file."""
+    try:
+        out = {
+            'planner': load_section(args.params or config_path('planner.yaml'), 'planner'),
+            'dynamics': load_section(args.dynamics or config_path('dynamics.yaml'),
+                                     'dynamics_server'),
+            'detector': load_section(args.detector or
+                                     config_path('environment_detector.yaml'),
+                                     'environment_detector'),
+        }
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    problem = planner_problems(planner_config(out['planner']))
+    if problem:
+        raise UsageError(f'planner parameters: {problem}')
+    return out
+
+
+def load_world_arg(name: Optional[str]) -> World:
+    """Load ``--world`` (a path or a shipped world's name), raising UsageError."""
+    try:
+        return load_world(world_path(name))
+    except WorldError as e:
+        raise UsageError(str(e)) from None
+
+
+def fail(prog: str, error: Exception) -> NoReturn:
+    """Print ``prog: error: ...`` on one line and exit 2."""
+    message = ' '.join(str(error).split())
+    sys.stderr.write(f'{prog}: error: {message}\n')
+    sys.exit(2)

@@ -1,0 +1,87 @@
+"""
+``simulate``: one offline closed loop without ROS (DESIGN.md, "Executables").
+
+    simulate --world FILE --method {traditional_apf,improved_apf,dwa,hybrid}
+             [--json] [--plot OUT.png] [--seed N] [--params FILE] ...
+
+Prints a human summary, or with ``--json`` one JSON object (keys in DESIGN.md plus a few
+more).  Exit 0 whenever the run itself worked, reached or not; 2 for a bad world file,
+parameter file or argument, with a one-line error.
+"""
+
+import json
+import sys
+from typing import List, Optional
+
+from .common import (add_config_arguments, ArgumentParser, fail, load_configs,
+                     load_world_arg, UsageError)
+from ..core.simulation import METHODS, simulate, SimulationSettings
+
+
+def build_parser() -> ArgumentParser:
+    """The command-line interface."""
+    p = ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0].strip('`'))
+    p.add_argument('--world', default=None,
+                   help='world file, or the name of a shipped world (default: amphibious_demo)')
+    p.add_argument('--method', choices=METHODS, default='hybrid')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--plot', metavar='OUT.png', default=None, help='write a trajectory plot')
+    p.add_argument('--seed', type=int, default=0, help='seed of sensor and pressure noise')
+    p.add_argument('--max-time', type=float, default=None, metavar='S',
+                   help='simulated time budget, s (default: 4x straight line at 0.13 m/s '
+                        '+ 60 s)')
+    p.add_argument('--transition-steps', type=int, default=None, metavar='N',
+                   help='override dynamics transition_steps (paper: 0 or 20)')
+    p.add_argument('--sensor-range', type=float, default=3.0, metavar='M')
+    p.add_argument('--sensor-noise', type=float, default=0.0, metavar='M',
+                   help='std of obstacle point noise, m')
+    p.add_argument('--pressure-noise', type=float, default=0.0, metavar='PA',
+                   help='std of pressure noise, Pa')
+    add_config_arguments(p)
+    return p
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of the ``simulate`` executable."""
+    args = build_parser().parse_args(argv)
+    try:
+        for name in ('max_time', 'sensor_range'):
+            v = getattr(args, name)
+            if v is not None and not v > 0:
+                raise UsageError(f'--{name.replace("_", "-")} must be > 0, got {v}')
+        if args.transition_steps is not None and args.transition_steps < 0:
+            raise UsageError('--transition-steps must be >= 0')
+        if args.sensor_noise < 0 or args.pressure_noise < 0:
+            raise UsageError('noise must be >= 0')
+        world = load_world_arg(args.world)
+        cfg = load_configs(args)
+    except UsageError as e:
+        fail('simulate', e)
+    settings = SimulationSettings(max_time_s=args.max_time, sensor_range=args.sensor_range,
+                                  sensor_noise_std=args.sensor_noise,
+                                  pressure_noise_std=args.pressure_noise, seed=args.seed,
+                                  transition_steps=args.transition_steps)
+    result = simulate(world, args.method, cfg['planner'], cfg['dynamics'], cfg['detector'],
+                      settings)
+    summary = result.summary()
+    if args.plot:
+        from .plotting import plot_run
+        plot_run(world, result, args.plot)
+        summary['plot'] = args.plot
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f'{world.name} / {args.method}: {summary["status"]}, '
+              f'reached={summary["reached"]} collided={summary["collided"]}, '
+              f'path {summary["path_length_m"]} m in {summary["sim_time_s"]} s simulated '
+              f'({summary["steps"]} steps, {summary["mean_step_ms"]} ms/step), '
+              f'min clearance {summary["min_clearance_m"]} m, '
+              f'medium switches {summary["medium_switches"]}, '
+              f'virtual goals {summary["virtual_goals"]}')
+        if args.plot:
+            print(f'plot written to {args.plot}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

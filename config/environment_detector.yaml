@@ -1,0 +1,15 @@
+# Pressure-to-medium detection: hysteresis band in metres of water, debounce and filter.
+/**:
+  ros__parameters:
+    # Pressure at the water surface, Pa (0 in calibrate mode means: measure it). [50000 .. 150000]
+    atmospheric_pressure: 101325.0
+    # Water density, kg/m^3. [900 .. 1100]
+    water_density: 1000.0
+    # Depth above which the medium is water, m. [0 .. 10]
+    enter_water_depth: 0.2
+    # Depth below which the medium is land again (hysteresis), m. [0 .. 10]
+    exit_water_depth: 0.05
+    # A new medium must hold this long before it is reported, s. [0 .. 60]
+    debounce_s: 0.5
+    # Time constant of the depth low-pass filter, s. [0 .. 60]
+    filter_tau_s: 0.2

@@ -1,0 +1,77 @@
+# Planner parameters (ros2 run amphibious_planner planner --ros-args --params-file ...).
+# The offline tools (simulate, paper) load this same file. Ranges are enforced.
+# Defaults follow the paper (Table 2) where it gives a value; README explains the rest.
+/**:
+  ros__parameters:
+    apf:
+      # Attraction gain k_att (paper Table 2), N/m. [0 .. 10000]
+      k_att: 15.0
+      # Repulsion gain k_rep (paper Table 2), N m^2. [0 .. 10000]
+      k_rep: 5.0
+      # Obstacle influence distance rho0, m: no repulsion beyond this clearance. [0.05 .. 20]
+      rho0: 1.0
+      # Goal influence range d0, m: inside it the attraction has constant magnitude k_att*d0 and virtual goals are dropped. [0 .. 50]
+      d0: 3.0
+      # n in the near-goal repulsion fade (rho_g/d0)^n (Ge & Cui 2000); 0 disables it. [0 .. 8]
+      repulsion_fade_exponent: 2.0
+      # Point-robot APF step per iteration, m (paper Table 2: dt = 0.1). [0.001 .. 5]
+      step: 0.1
+      # Iteration budget of the point-robot APF methods (paper Table 2). [1 .. 1e+06]
+      max_iterations: 200
+      # Counteraction when |F| < ratio * |F_att| (resultant force vanishes). [0 .. 1]
+      counteraction_force_ratio: 0.05
+      # Hybrid planner: counteraction when the distance to the current goal has not improved by progress_epsilon within this time (oscillation), s. [0.1 .. 600]
+      progress_window_s: 20.0
+      # Point-robot APF methods: the same test over this many iterations. [1 .. 100000]
+      stall_iterations: 20
+      # Minimum improvement of the goal distance within the progress window, m. [0 .. 10]
+      progress_epsilon: 0.05
+      # Half side of the square of virtual goals centred on the goal, m. [0.1 .. 100]
+      virtual_goal_offset: 3.0
+      # A virtual goal is released once the robot is this close to it, m. [0.01 .. 10]
+      virtual_goal_tolerance: 0.5
+      # Most virtual goals used before the goal is declared unreachable. [0 .. 10000]
+      max_virtual_goals: 12
+      # Obstacle points in the same or neighbouring cells of this size form one obstacle, which repels from its nearest point (density-independent repulsion), m. [0.01 .. 5]
+      obstacle_merge_distance: 0.15
+    dwa:
+      # On land: surge speed samples across the window. [1 .. 1000]
+      v_samples: 20
+      # On land: yaw rate samples across the window. [1 .. 1000]
+      w_samples: 21
+      # Under water: surge speed samples. [1 .. 1000]
+      v_samples_3d: 10
+      # Under water: yaw rate samples. [1 .. 1000]
+      w_samples_3d: 11
+      # Under water: heave speed samples. [1 .. 1000]
+      vz_samples: 5
+      # Rollout horizon, s. [0.1 .. 30]
+      horizon_s: 3.0
+      # Rollout integration step (eq. 19), s. [0.01 .. 1]
+      rollout_dt: 0.1
+      # a: heading term weight (paper Table 2). [0 .. 100]
+      heading_weight: 0.2
+      # b: clearance term weight (paper Table 2). [0 .. 100]
+      distance_weight: 0.1
+      # c: velocity term weight (paper Table 2). [0 .. 100]
+      velocity_weight: 0.1
+      # Clearances above this count as free in the distance term, m. [0.01 .. 20]
+      clearance_cap: 1.0
+      # Distance along the APF resultant force to the heading target, m. [0.05 .. 20]
+      lookahead: 1.0
+      # Cell size of the local distance field on land, m. [0.005 .. 0.5]
+      grid_resolution_2d: 0.025
+      # Cell size of the local distance field under water, m. [0.005 .. 0.5]
+      grid_resolution_3d: 0.05
+      # Extra clearance, m, below which a rollout point counts as a collision; it must cover the obstacle sampling and voxel error (about voxel_size). [0 .. 2]
+      safety_margin: 0.05
+    # Control loop rate, Hz. [0.5 .. 200]
+    control_rate: 10.0
+    # Robot radius for clearance, m. [0.01 .. 5]
+    robot_radius: 0.3
+    # Goal reached within this distance, m. [0.01 .. 10]
+    goal_tolerance: 0.2
+    # Obstacle clouds are reduced to one point per voxel of this size, m. [0.005 .. 1]
+    voxel_size: 0.05
+    # On land, obstacle points within this height of the robot are obstacles, m. [0 .. 10]
+    land_height_band: 0.5
