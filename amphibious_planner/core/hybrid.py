@@ -27,7 +27,7 @@ import numpy as np
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
-from .obstacles import ObstacleSet
+from .obstacles import flatten_to_plane, ObstacleSet
 from .potentials import FieldForces
 
 # Status words (also published on planner/status).
@@ -134,8 +134,7 @@ class HybridPlanner:
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()
         if planar:
-            cloud = cloud[np.abs(cloud[:, 2] - q[2]) <= cfg.land_height_band].copy()
-            cloud[:, 2] = q[2]
+            cloud = flatten_to_plane(cloud, q[2], cfg.land_height_band)
             goal[2] = q[2]
         obstacles = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
                                 center=q, crop_radius=cfg.crop_radius(limits))

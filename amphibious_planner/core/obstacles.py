@@ -85,6 +85,19 @@ def group_obstacles(points: np.ndarray, cell: float) -> np.ndarray:
     return cell_labels[inverse].astype(np.int64)
 
 
+def flatten_to_plane(points: np.ndarray, z: float, band: float) -> np.ndarray:
+    """
+    Land view of a cloud: points within ``band`` of height ``z``, moved onto that height.
+
+    :param points: (N, 3) float64.
+    :return: (M, 3) float64, a new array.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    out = pts[np.abs(pts[:, 2] - z) <= band].copy()
+    out[:, 2] = z
+    return out
+
+
 class ObstacleSet:
     """
     Obstacle points for one planning cycle (see module docstring).
@@ -102,6 +115,7 @@ class ObstacleSet:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         pts = pts[np.isfinite(pts).all(axis=1)]
         self.raw_count = len(pts)
+        self.voxel_size = float(voxel_size)
         if center is not None and crop_radius is not None and len(pts):
             d = pts - np.asarray(center, float)[None, :]
             pts = pts[np.einsum('ij,ij->i', d, d) <= crop_radius * crop_radius]
@@ -128,7 +142,14 @@ class ObstacleSet:
 
     def nearest_per_obstacle(self, q: np.ndarray, within: float) -> np.ndarray:
         """
-        Each obstacle's point nearest to ``q``, for obstacles with a point within ``within``.
+        Each obstacle's repelling point for ``q``: obstacles with a point within ``within``.
+
+        The point lies at the obstacle's nearest distance from ``q``, in the direction of
+        the centroid of the obstacle's points within two voxels of that distance (weights
+        falling linearly with the excess distance).  For a
+        point obstacle that is the point; for a sampled surface it is the foot of the
+        perpendicular however sparse the samples (a lone nearest sample of a 10 cm grid
+        can sit 5 cm to the side of it and tilt the push).
 
         :param q: (3,) float64, metres.
         :return: (n, 3) float64, one row per obstacle.
@@ -138,10 +159,29 @@ class ObstacleSet:
         idx = np.asarray(self.tree.query_ball_point(q, within), dtype=np.int64)
         if len(idx) == 0:
             return np.zeros((0, 3))
-        diff = self.points[idx] - q
-        d2 = np.einsum('ij,ij->i', diff, diff)
-        lab = self.labels[idx]
-        order = np.lexsort((d2, lab))
+        pts = self.points[idx]
+        diff = pts - q
+        dist = np.sqrt(np.einsum('ij,ij->i', diff, diff))
+        _, lab = np.unique(self.labels[idx], return_inverse=True)
+        lab = lab.reshape(-1)
+        n = int(lab.max()) + 1
+        d_min = np.full(n, np.inf)
+        np.minimum.at(d_min, lab, dist)
+        # Weights fall linearly to 0 at two voxels beyond the nearest distance, so a sample
+        # entering or leaving the band moves the centroid continuously.
+        w = np.maximum(0.0, 1.0 - (dist - d_min[lab]) / (2.0 * self.voxel_size))
+        count = np.bincount(lab, weights=w, minlength=n)
+        centroid = np.stack([np.bincount(lab, weights=w * pts[:, k], minlength=n)
+                             for k in range(3)], axis=1) / count[:, None]
+        away = centroid - q
+        norm = np.linalg.norm(away, axis=1)
+        # Degenerate (robot at the centroid of a ring of points): fall back to the sample.
+        nearest_idx = np.full(n, -1)
+        order = np.lexsort((dist, lab))
         first = np.ones(len(order), dtype=bool)
         first[1:] = lab[order][1:] != lab[order][:-1]
-        return self.points[idx[order[first]]]
+        nearest_idx[lab[order[first]]] = order[first]
+        fallback = norm < 1e-9
+        away[fallback] = pts[nearest_idx[fallback]] - q
+        norm[fallback] = np.maximum(np.linalg.norm(away[fallback], axis=1), 1e-12)
+        return q + d_min[:, None] * away / norm[:, None]
