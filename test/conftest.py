@@ -2,10 +2,9 @@
 
 import os
 
-import pytest
-
 from amphibious_planner.core.config import load_section
 from amphibious_planner.resources import config_path
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WORLDS = os.path.join(ROOT, 'config', 'worlds')
@@ -23,7 +22,7 @@ def shipped_worlds():
 
 @pytest.fixture(scope='session')
 def params():
-    """The three parameter sections exactly as the tools load them."""
+    """Load the three parameter sections exactly as the tools do."""
     return {
         'planner': load_section(config_path('planner.yaml'), 'planner'),
         'dynamics': load_section(config_path('dynamics.yaml'), 'dynamics_server'),

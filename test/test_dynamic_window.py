@@ -1,15 +1,14 @@
 """Dynamic window properties: V_m ∩ V_a ∩ V_d, braking safety, exact clearance flags."""
 
-from hypothesis import given, HealthCheck, settings, strategies as st
-import numpy as np
-import pytest
-
 from amphibious_planner.core.clearance import rollout_clearance
 from amphibious_planner.core.dynamic_window import (DwaParams, dynamic_window,
                                                     plan_window, reference_speed,
                                                     RobotState, rollout, sample_window)
 from amphibious_planner.core.dynamics import DynamicLimits
 from amphibious_planner.core.obstacles import ObstacleSet
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
 
 DT = 0.1
 FAST = DwaParams(v_samples=7, w_samples=7, v_samples_3d=5, w_samples_3d=5, vz_samples=3,

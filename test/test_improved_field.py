@@ -1,12 +1,11 @@
 """Virtual goals: counteraction detection, eq. 18 choice, removal inside d0."""
 
-import numpy as np
-
 from amphibious_planner.core.improved_field import (ApfParams, evaluate_virtual_goals,
                                                     improved_forces, ProgressMonitor,
                                                     virtual_goal_candidates,
                                                     VirtualGoalManager)
 from amphibious_planner.core.potentials import FieldForces
+import numpy as np
 
 
 def test_candidates_are_square_corners_around_goal_at_goal_depth():

@@ -1,10 +1,9 @@
 """Obstacle sets: density-independent repulsion, grouping, voxel reduction, cropping."""
 
-from hypothesis import given, settings, strategies as st
-import numpy as np
-
 from amphibious_planner.core.obstacles import group_obstacles, ObstacleSet, voxel_reduce
 from amphibious_planner.core.potentials import repulsive_force
+from hypothesis import given, settings, strategies as st
+import numpy as np
 
 
 def wall(spacing, length=4.0, x=1.0, z=0.0):

@@ -1,13 +1,12 @@
 """Forces equal -grad U (finite differences) for both fields, in 3-D; eq. 16 sign."""
 
-from hypothesis import given, settings, strategies as st
-import numpy as np
-import pytest
-
 from amphibious_planner.core.improved_field import (ApfParams, fade, improved_attraction,
                                                     improved_forces, improved_potential)
 from amphibious_planner.core.potentials import (repulsive_force, traditional_forces,
                                                 traditional_potential)
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
 
 RNG = np.random.default_rng(7)
 OBSTACLES = np.array([[1.0, 0.5, 0.2], [-0.6, 1.2, -0.4], [0.3, -0.9, 0.8]])

@@ -33,7 +33,7 @@ def medium_limits(values: Mapping[str, Any]) -> Dict[str, DynamicLimits]:
 
 
 def detector_params(values: Mapping[str, Any]) -> DetectorParams:
-    """A :class:`DetectorParams` from resolved detector parameters."""
+    """Build a :class:`DetectorParams` from resolved detector parameters."""
     return build(DetectorParams, values)
 
 

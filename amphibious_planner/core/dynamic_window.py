@@ -97,7 +97,8 @@ class WindowResult:
 # ----------------------------------------------------------------------------- window
 def _interval(current: float, lo_lim: float, hi_lim: float, dec: float, acc: float,
               dt: float) -> tuple:
-    """Intersect [current - dec*dt, current + acc*dt] with [lo_lim, hi_lim].
+    """
+    Intersect [current - dec*dt, current + acc*dt] with [lo_lim, hi_lim].
 
     When they do not meet (the limits just shrank below the current speed) the limits
     win: the interval collapses onto the limit nearest to the reachable range, so a
@@ -134,7 +135,7 @@ def dynamic_window(state: RobotState, limits: DynamicLimits, dt: float,
 
 def sample_window(window: Window, params: DwaParams, planar: bool) -> np.ndarray:
     """
-    A grid of candidates across the window, both ends of every axis included.
+    Sample a grid of candidates across the window, both ends of every axis included.
 
     :return: (K, 3) [v, omega, v_z].
     """
@@ -200,8 +201,10 @@ def rollout(state: RobotState, commands: np.ndarray, horizon_s: float, dt: float
 def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
                  target: np.ndarray, planar: bool, arrive_radius: float) -> np.ndarray:
     """
-    heading(v, omega): 1 - angle/pi between the final direction of motion and the bearing
-    from the rollout's end to the heading target.  A rollout that passes within
+    Score heading(v, omega): 1 - angle/pi, the angle between the motion and the target.
+
+    The angle is between the final direction of motion and the bearing from the
+    rollout's end to the heading target.  A rollout that passes within
     ``arrive_radius`` of the target scores 1 (it arrives; no bearing is needed).
 
     :return: (K,) in [0, 1].
@@ -230,14 +233,14 @@ def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
 
 
 def clearance_term(clearance: np.ndarray) -> np.ndarray:
-    """dist(v, omega): the smallest clearance along each rollout, >= 0; (K,) metres."""
+    """Score dist(v, omega): the smallest clearance along each rollout, >= 0; (K,) metres."""
     return np.maximum(clearance.min(axis=1), 0.0)
 
 
 def reference_speed(state: RobotState, target: np.ndarray, limits: DynamicLimits,
                     planar: bool) -> float:
     """
-    The fastest surge from which the robot can still make it onto the heading target.
+    Return the fastest surge from which the robot can still make it onto the target.
 
     Two geometric limits (without them a DWA that rewards top speed orbits the goal):
     turning, a circle of radius v/omega_max must fit the turn, R <= d / (2 sin phi), phi
@@ -262,7 +265,7 @@ def reference_speed(state: RobotState, target: np.ndarray, limits: DynamicLimits
 def velocity_term(commands: np.ndarray, limits: DynamicLimits,
                   v_ref: float) -> np.ndarray:
     """
-    velocity(v, omega): closeness of the surge to the reference speed; (K,) in [0, 1].
+    Score velocity(v, omega): closeness of the surge to the reference speed; (K,) in [0, 1].
 
     With ``v_ref`` = max_speed this is Fox's v / v_max.
     """
@@ -354,8 +357,9 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
 def braking_command(state: RobotState, window: Window, target: np.ndarray,
                     planar: bool) -> np.ndarray:
     """
-    No admissible candidate: brake as hard as the window allows and turn toward the
-    target on the spot (a disc robot cannot collide by rotating).
+    Brake as hard as the window allows and turn toward the target on the spot.
+
+    Used when no candidate is admissible (a disc robot cannot collide by rotating).
     """
     v = window.v[0] if window.v[0] >= 0.0 else min(0.0, window.v[1])
     bearing = np.arctan2(target[1] - state.position[1], target[0] - state.position[0])

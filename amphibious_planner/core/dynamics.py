@@ -114,22 +114,22 @@ class LimitBlender:
 
     @property
     def active(self) -> DynamicLimits:
-        """The limit set in force now."""
+        """Return the limit set in force now."""
         return self._active
 
     @property
     def target_medium(self) -> str:
-        """The medium the active set is moving to (or has reached)."""
+        """Return the medium the active set is moving to (or has reached)."""
         return self._target_medium
 
     @property
     def progress(self) -> float:
-        """Fraction of the current blend done, 1.0 when settled."""
+        """Return the fraction of the current blend done, 1.0 when settled."""
         return 1.0 if self._steps == 0 else min(1.0, self._k / self._steps)
 
     @property
     def blending(self) -> bool:
-        """True while the active set is between two media."""
+        """Return True while the active set is between two media."""
         return self.progress < 1.0
 
     def set_limits(self, limits: Mapping[str, DynamicLimits],

@@ -26,6 +26,8 @@ from .world import World
 @dataclass(frozen=True)
 class FishParams:
     """
+    Physical constants of the simulated fish.
+
     Response time constants per medium, s; the sinking speed of the slightly negatively
     buoyant body when it does not swim up, m/s; optional surge noise, m/s.
     """
@@ -52,7 +54,8 @@ class FishState:
 
 
 def _toward(current: float, target: float, alpha: float, up: float, down: float) -> float:
-    """First-order step toward ``target``, with speeding-up/slowing-down rate limits.
+    """
+    Take a first-order step toward ``target``, with speeding-up/slowing-down limits.
 
     ``up`` bounds a change that increases |v| and ``down`` one that decreases it.
     """
@@ -75,7 +78,7 @@ class FishModel:
         self._rng = np.random.default_rng(self.seed)
 
     def initial_state(self) -> FishState:
-        """The world's start pose at rest."""
+        """Return the world's start pose at rest."""
         return FishState(self.world.start.astype(float).copy(), float(self.world.start_yaw))
 
     def true_medium(self, position: np.ndarray) -> str:

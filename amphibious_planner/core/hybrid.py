@@ -179,7 +179,7 @@ class HybridPlanner:
 
     def _field(self, q: np.ndarray, goal: np.ndarray, obstacles: ObstacleSet, t: float,
                planar: bool):
-        """Forces toward the current target and the virtual-goal decision."""
+        """Compute the forces toward the current target and the virtual-goal decision."""
         cfg = self.config
         p = cfg.apf
         r = cfg.robot_radius

@@ -125,7 +125,7 @@ def improved_potential(q: np.ndarray, target: np.ndarray, goal: np.ndarray,
 # ------------------------------------------------------------------------- eq. 18
 def virtual_goal_candidates(q: np.ndarray, goal: np.ndarray, offset: float) -> np.ndarray:
     """
-    The four corners of a square of half side ``offset`` centred on the goal.
+    Return the four corners of a square of half side ``offset`` centred on the goal.
 
     The square lies in the horizontal plane through the goal, with one pair of sides along
     the horizontal robot-goal direction, near-side corners first.  :return: (4, 3).
@@ -145,8 +145,10 @@ def virtual_goal_candidates(q: np.ndarray, goal: np.ndarray, offset: float) -> n
 def evaluate_virtual_goals(q: np.ndarray, candidates: np.ndarray,
                            repulsion: np.ndarray) -> np.ndarray:
     """
-    Eq. 18: C_i = |theta_i - 180 deg|, theta_i the angle between the attraction toward
-    candidate i and the repulsion at ``q``.  Larger is better.
+    Score virtual goals with eq. 18, C_i = |theta_i - 180 deg|; larger is better.
+
+    theta_i is the angle between the attraction toward candidate i and the repulsion at
+    ``q``.
 
     Without repulsion the angle is undefined; every candidate then scores 180 (ties are
     broken by the caller).  :return: (K,) degrees.
@@ -224,7 +226,7 @@ class VirtualGoalManager:
             params.progress_epsilon)
 
     def set_goal(self, goal: np.ndarray) -> None:
-        """New real goal: forget virtual goals and history."""
+        """Set a new real goal: forget virtual goals and history."""
         self.goal = np.asarray(goal, float).copy()
         self.virtual_goal = None
         self.used = []
@@ -240,11 +242,11 @@ class VirtualGoalManager:
 
     @property
     def target(self) -> np.ndarray:
-        """The virtual goal while one is active, else the real goal (3-D)."""
+        """Return the virtual goal while one is active, else the real goal (3-D)."""
         return self.virtual_goal if self.virtual_goal is not None else self.goal
 
     def target_for(self, q: np.ndarray, planar: bool) -> np.ndarray:
-        """The current target in the planning frame (at the robot's height when planar)."""
+        """Return the target in the planning frame (at the robot's height when planar)."""
         return _flatten(self.target, q, planar)
 
     def decide(self, q: np.ndarray, t: float, forces: FieldForces, clearance_of=None,

@@ -56,12 +56,12 @@ class MediumDetector:
 
     @property
     def medium(self) -> str:
-        """The current decision: 'land', 'water' or 'unknown'."""
+        """Return the current decision: 'land', 'water' or 'unknown'."""
         return self._medium
 
     @property
     def depth(self) -> Optional[float]:
-        """The filtered depth estimate, m (None before the first reading)."""
+        """Return the filtered depth estimate, m (None before the first reading)."""
         return self._depth
 
     def reset(self) -> None:

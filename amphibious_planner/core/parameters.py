@@ -141,12 +141,12 @@ LIMIT_FIELDS = ('max_speed', 'min_speed', 'max_yaw_rate', 'max_accel', 'max_dece
 #: alpha = w_max / T, with lambda = 0.20 m.  On land Coulomb friction (mu = 0.85) stops the
 #: fin at twice the rate it speeds up; in water the robot glides, braking = accelerating.
 LIMIT_DEFAULTS = {
-    'land': dict(max_speed=0.13, min_speed=0.0, max_yaw_rate=0.12, max_accel=0.0845,
-                 max_decel=0.169, max_yaw_accel=0.078, max_heave_speed=0.0,
-                 max_heave_accel=0.0),
-    'water': dict(max_speed=0.23, min_speed=0.0, max_yaw_rate=0.31, max_accel=0.2645,
-                  max_decel=0.2645, max_yaw_accel=0.3565, max_heave_speed=0.1,
-                  max_heave_accel=0.1),
+    'land': {'max_speed': 0.13, 'min_speed': 0.0, 'max_yaw_rate': 0.12,
+             'max_accel': 0.0845, 'max_decel': 0.169, 'max_yaw_accel': 0.078,
+             'max_heave_speed': 0.0, 'max_heave_accel': 0.0},
+    'water': {'max_speed': 0.23, 'min_speed': 0.0, 'max_yaw_rate': 0.31,
+              'max_accel': 0.2645, 'max_decel': 0.2645, 'max_yaw_accel': 0.3565,
+              'max_heave_speed': 0.1, 'max_heave_accel': 0.1},
 }
 
 _LIMIT_TEXT = {

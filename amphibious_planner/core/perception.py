@@ -29,7 +29,7 @@ def sample_sphere(center: np.ndarray, radius: float, resolution: float) -> np.nd
 
 def sample_cylinder(center_xy: np.ndarray, radius: float, z_lo: float, z_hi: float,
                     resolution: float) -> np.ndarray:
-    """Samples on a vertical cylinder's side between two heights; (n, 3)."""
+    """Sample a vertical cylinder's side between two heights; (n, 3)."""
     n_t = max(8, int(math.ceil(2.0 * math.pi * radius / resolution)))
     ang = 2.0 * math.pi * np.arange(n_t) / n_t
     if z_hi - z_lo < 1e-9:

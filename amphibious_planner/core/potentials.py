@@ -35,7 +35,7 @@ class FieldForces:
 
     @property
     def total(self) -> np.ndarray:
-        """The resultant force F = F_att + F_rep."""
+        """Return the resultant force F = F_att + F_rep."""
         return self.attraction + self.repulsion
 
 

@@ -82,7 +82,7 @@ class SimulationResult:
     windows: List[Any] = field(repr=False, default_factory=list)
 
     def summary(self) -> Dict[str, Any]:
-        """The JSON object of ``simulate --json`` (DESIGN.md keys first)."""
+        """Return the JSON object of ``simulate --json`` (DESIGN.md keys first)."""
         def num(x, nd=4):
             return None if x is None or not math.isfinite(x) else round(float(x), nd)
         return {
@@ -105,7 +105,7 @@ class SimulationResult:
 
 
 def default_max_time(world: World, slowest_speed: float = 0.13) -> float:
-    """A generous time budget: four times the straight line at the slowest speed + 60 s."""
+    """Return a generous time budget: 4x the straight line at the slowest speed + 60 s."""
     return 4.0 * float(np.linalg.norm(world.goal - world.start)) / slowest_speed + 60.0
 
 
@@ -235,7 +235,7 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
 def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition_steps,
                det_params, sensor: SimulatedSensor,
                settings: SimulationSettings) -> SimulationResult:
-    """The robot fish under the dynamic window (``dwa``) or the hybrid planner."""
+    """Run the robot fish under the dynamic window (``dwa``) or the hybrid planner."""
     dt = cfg.control_period
     fish = FishModel(world, limits, FishParams(), seed=settings.seed)
     state = fish.initial_state()

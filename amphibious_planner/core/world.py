@@ -179,8 +179,9 @@ class World:
 
     def feasible_z(self, q: np.ndarray) -> np.ndarray:
         """
-        Project positions onto where the robot can be: on the ground on land, between the
-        bottom and the surface in water.
+        Project positions onto where the robot can be.
+
+        On the ground on land, between the bottom and the surface in water.
 
         :param q: (N, 3) float64, metres.
         :return: (N, 3) float64, metres.

@@ -8,14 +8,14 @@ profile for 3-D worlds; distance to every obstacle over the run with the safety 
 from typing import Optional, Sequence
 
 import matplotlib
+from matplotlib.collections import LineCollection
+from matplotlib.patches import Circle, Polygon
+import numpy as np
+
+from ..core.world import World
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402,I100
-from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..core.world import World  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402,I100,I202 - after selecting the backend
 
 MEDIUM_COLOURS = {'land': '#a0522d', 'water': '#1f77b4', 'unknown': '#7f7f7f'}
 

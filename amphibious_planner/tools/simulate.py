@@ -19,7 +19,7 @@ from ..core.simulation import METHODS, simulate, SimulationSettings
 
 
 def build_parser() -> ArgumentParser:
-    """The command-line interface."""
+    """Build the command-line interface."""
     p = ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0].strip('`'))
     p.add_argument('--world', default=None,
                    help='world file, or the name of a shipped world (default: amphibious_demo)')

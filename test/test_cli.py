@@ -1,0 +1,114 @@
+"""The ``simulate`` executable: JSON contract, every shipped world and method, errors."""
+
+import json
+import os
+import subprocess
+import sys
+
+from conftest import shipped_worlds, world_file
+import pytest
+
+KEYS = {'reached': bool, 'collided': bool, 'min_clearance_m': float, 'path_length_m': float,
+        'steps': int, 'sim_time_s': float, 'wall_time_s': float, 'mean_step_ms': float,
+        'medium_switches': int, 'status': str}
+METHODS = ['traditional_apf', 'improved_apf', 'dwa', 'hybrid']
+
+
+def simulate(*args, timeout=300):
+    return subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.simulate', *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize('world', shipped_worlds())
+@pytest.mark.parametrize('method', METHODS)
+def test_json_output_on_every_shipped_world_and_method(world, method):
+    out = simulate('--world', world_file(world), '--method', method, '--json',
+                   '--max-time', '30')
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert len(lines) == 1
+    doc = json.loads(lines[0])
+    for key, kind in KEYS.items():
+        assert key in doc, key
+        assert isinstance(doc[key], kind) or (kind is float and isinstance(doc[key], int))
+    assert doc['method'] == method and not doc['collided']
+
+
+def test_plot_is_written(tmp_path):
+    png = tmp_path / 'run.png'
+    out = simulate('--world', 'paper_case4', '--method', 'improved_apf', '--plot', str(png))
+    assert out.returncode == 0, out.stderr
+    assert png.stat().st_size > 10_000
+    assert 'paper_case4 / improved_apf: reached' in out.stdout
+
+
+@pytest.mark.parametrize('args, words', [
+    (['--method', 'teleport'], "invalid choice: 'teleport'"),
+    (['--world', 'no_such_world'], 'cannot read'),
+    (['--max-time', '-3'], '--max-time must be > 0'),
+    (['--max-time', 'soon'], 'invalid float value'),
+])
+def test_bad_arguments_exit_2_with_one_line(args, words):
+    out = simulate(*args)
+    assert out.returncode == 2
+    err = out.stderr.strip().splitlines()
+    assert len(err) == 1 and words in err[0], out.stderr
+
+
+def test_broken_world_file_exits_2_naming_the_key(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('start: {position: [0, 0, 0]}\ngoal: {position: [1, 0, 0]}\n'
+                   'obstacles:\n  - {type: sphere, center: [0.5, 0, 0], radius: 0.1, '
+                   'colour: red}\n')
+    out = simulate('--world', str(bad))
+    assert out.returncode == 2
+    assert out.stderr.strip() == ('simulate: error: bad.yaml: obstacles[0].colour: unknown '
+                                  'key (allowed: center, radius, type)')
+
+
+def test_out_of_range_parameter_file_exits_2(tmp_path):
+    bad = tmp_path / 'planner.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    apf:\n      k_att: -3.0\n')
+    out = simulate('--world', 'paper_case1', '--params', str(bad))
+    assert out.returncode == 2
+    assert 'apf.k_att: -3.0 is below the minimum 0.0' in out.stderr
+    bad.write_text('/**:\n  ros__parameters:\n    dwa:\n      heading_weight: 0.0\n'
+                   '      distance_weight: 0.0\n      velocity_weight: 0.0\n')
+    out = simulate('--world', 'paper_case1', '--params', str(bad))
+    assert out.returncode == 2 and 'weights are all zero' in out.stderr
+
+
+UNSEEN = {
+    'no_obstacles': 'start: {position: [0, 0, 0]}\ngoal: {position: [3, 4, 0]}\n',
+    'points_3d_water': (
+        'start: {position: [8, 0, -1.0]}\ngoal: {position: [12, 0, -2.0]}\n'
+        'obstacles:\n  - {type: points, points: [[10, 1, -1.5], [10, 1.1, -1.5], '
+        '[10, 0.9, -1.5], [10, 1, -1.4]]}\n'
+        'water: {polygon: [[5, -5], [20, -5], [20, 5], [5, 5]], depth: 3.0}\n'),
+    'goal_next_to_wall': (
+        'start: {position: [0, 0, 0]}\ngoal: {position: [4, 0, 0], tolerance: 0.2}\n'
+        'robot: {radius: 0.25}\nobstacles:\n  - {type: cylinder, center: [4.6, 0], '
+        'radius: 0.3}\n'),
+}
+
+
+@pytest.mark.parametrize('name', sorted(UNSEEN))
+def test_unseen_worlds_run_for_every_method(name, tmp_path):
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(UNSEEN[name])
+    for method in METHODS:
+        out = simulate('--world', str(path), '--method', method, '--json')
+        assert out.returncode == 0, out.stderr
+        doc = json.loads(out.stdout)
+        assert not doc['collided']
+        if method in ('improved_apf', 'hybrid'):
+            assert doc['reached'], (method, doc)
+
+
+def test_environment_has_no_ros_needed():
+    # simulate runs without any ROS environment variables or DDS.
+    env = {k: v for k, v in os.environ.items() if not k.startswith('ROS_')}
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.simulate',
+                          '--world', 'paper_case1', '--method', 'improved_apf', '--json'],
+                         capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0 and json.loads(out.stdout)['reached']
