@@ -21,7 +21,7 @@ from mpl_toolkits.mplot3d import Axes3D  # noqa: F401 - registers the 3-D projec
 import numpy as np
 
 from .common import add_config_arguments, ArgumentParser, fail, load_configs, UsageError
-from .plotting import coloured_path, draw_world_top, MEDIUM_COLOURS
+from .plotting import draw_world_top, MEDIUM_COLOURS
 from ..core.simulation import simulate, SimulationSettings
 from ..core.world import load_world
 from ..resources import world_path
