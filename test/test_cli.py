@@ -39,7 +39,7 @@ def test_plot_is_written(tmp_path):
     out = simulate('--world', 'paper_case4', '--method', 'improved_apf', '--plot', str(png))
     assert out.returncode == 0, out.stderr
     assert png.stat().st_size > 10_000
-    assert 'paper_case4 / improved_apf: reached' in out.stdout
+    assert 'paper_case4 / improved_apf: goal reached (status reached)' in out.stdout
 
 
 @pytest.mark.parametrize('args, words', [

@@ -71,8 +71,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f'{world.name} / {args.method}: {summary["status"]}, '
-              f'reached={summary["reached"]} collided={summary["collided"]}, '
+        outcome = 'goal reached' if summary['reached'] else 'goal NOT reached'
+        print(f'{world.name} / {args.method}: {outcome} (status {summary["status"]}), '
+              f'collided={summary["collided"]}, '
               f'path {summary["path_length_m"]} m in {summary["sim_time_s"]} s simulated '
               f'({summary["steps"]} steps, {summary["mean_step_ms"]} ms/step), '
               f'min clearance {summary["min_clearance_m"]} m, '
