@@ -4,7 +4,12 @@ import os
 
 from amphibious_planner.core.config import load_section
 from amphibious_planner.resources import config_path
+from hypothesis import settings
 import pytest
+
+# Property tests draw from a fixed seed: a CI failure reproduces on every machine.
+settings.register_profile('repeatable', derandomize=True)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'repeatable'))
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WORLDS = os.path.join(ROOT, 'config', 'worlds')

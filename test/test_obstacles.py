@@ -29,8 +29,9 @@ def test_repulsion_does_not_change_with_10x_sampling_density(x, y, z, surface):
         assert len(near) <= 1
         forces.append(repulsive_force(q, near, 5.0, 1.0, 0.3))
     f1, f10 = forces
-    scale = max(np.linalg.norm(f1), 1e-9)
-    assert np.linalg.norm(f1 - f10) <= 0.05 * scale + 1e-9
+    # 5 % of the push, plus 0.05 N for the influence edge (rho -> rho0), where the force
+    # itself goes to zero and a millimetre of distance is a large relative change.
+    assert np.linalg.norm(f1 - f10) <= 0.05 * np.linalg.norm(f1) + 0.05
 
 
 def test_summing_raw_points_would_scale_with_density():
