@@ -19,7 +19,7 @@ $(VENV)/.installed: setup.py setup.cfg package.xml
 
 demo: setup
 	mkdir -p out
-	$(BIN)/simulate --world amphibious_demo --method hybrid --plot out/demo.png
+	$(BIN)/bringup --world amphibious_demo --until-goal --timeout 600 --real-time-factor 4 --plot out/demo.png
 
 test: setup
 	$(BIN)/python -m pytest -q -p no:cacheprovider test

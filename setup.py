@@ -65,6 +65,11 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'environment_detector = amphibious_planner.nodes.environment_detector:main',
+            'dynamics_server = amphibious_planner.nodes.dynamics_server:main',
+            'planner = amphibious_planner.nodes.planner:main',
+            'fish_sim = amphibious_planner.nodes.fish_sim:main',
+            'bringup = amphibious_planner.tools.bringup:main',
             'simulate = amphibious_planner.tools.simulate:main',
             'paper = amphibious_planner.tools.paper:main',
         ],

@@ -97,6 +97,10 @@ class HybridPlanner:
         self.config = config
         self.vgm.set_params(config.apf)
 
+    def reset_clock(self) -> None:
+        """Forget time-based history (the clock jumped back)."""
+        self.vgm.reset_progress()
+
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
         if goal is None:

@@ -233,6 +233,10 @@ class VirtualGoalManager:
         self.escapes = 0
         self._monitor.reset()
 
+    def reset_progress(self) -> None:
+        """Start a new progress window (after a clock jump)."""
+        self._monitor.reset()
+
     def set_params(self, params: ApfParams) -> None:
         """Swap in new parameters (whole-struct), keeping the current targets."""
         self.p = params

@@ -64,6 +64,13 @@ class MediumDetector:
         """Return the filtered depth estimate, m (None before the first reading)."""
         return self._depth
 
+    def retune(self, params: DetectorParams) -> None:
+        """Swap in new parameters, keeping the decided medium and the filter state."""
+        problem = params.problems()
+        if problem:
+            raise ValueError(problem)
+        self.params = params
+
     def reset(self) -> None:
         """Forget everything (e.g. after the clock jumped back)."""
         self.__init__(self.params)

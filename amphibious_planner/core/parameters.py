@@ -54,12 +54,28 @@ class ParamSpec:
         return value
 
 
-def _f(name, default, low, high, description, read_only=False) -> ParamSpec:
+def float_spec(name, default, low, high, description, read_only=False) -> ParamSpec:
+    """Return the spec of a float parameter with a range."""
     return ParamSpec(name, float(default), description, 'float', low, high, read_only)
 
 
-def _i(name, default, low, high, description, read_only=False) -> ParamSpec:
+def int_spec(name, default, low, high, description, read_only=False) -> ParamSpec:
+    """Return the spec of an integer parameter with a range."""
     return ParamSpec(name, int(default), description, 'int', low, high, read_only)
+
+
+def string_spec(name, default, description, read_only=False) -> ParamSpec:
+    """Return the spec of a string parameter."""
+    return ParamSpec(name, str(default), description, 'string', None, None, read_only)
+
+
+def bool_spec(name, default, description, read_only=False) -> ParamSpec:
+    """Return the spec of a boolean parameter."""
+    return ParamSpec(name, bool(default), description, 'bool', None, None, read_only)
+
+
+_f = float_spec
+_i = int_spec
 
 
 # ----------------------------------------------------------------------------- planner
@@ -164,8 +180,10 @@ _LIMIT_TEXT = {
 def limit_specs(prefix: str) -> Tuple[ParamSpec, ...]:
     """Specs of one limit set (``land``, ``water`` or ``active``)."""
     base = LIMIT_DEFAULTS['land' if prefix == 'active' else prefix]
+    note = ' Set by the server (the blended set in force); writes are rejected.' \
+        if prefix == 'active' else ''
     return tuple(_f(f'{prefix}.{k}', base[k], _LIMIT_TEXT[k][1], _LIMIT_TEXT[k][2],
-                    f'{prefix}: {_LIMIT_TEXT[k][0]}', read_only=(prefix == 'active'))
+                    f'{prefix}: {_LIMIT_TEXT[k][0]}{note}')
                  for k in LIMIT_FIELDS)
 
 

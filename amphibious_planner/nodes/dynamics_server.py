@@ -1,0 +1,148 @@
+"""
+``dynamics_server``: per-medium dynamic limits and the blended active set, as parameters.
+
+Holds ``land.*`` and ``water.*`` (paper Table 1 plus the README's accelerations, from
+``config/dynamics.yaml``) and the set in force, ``active.*`` (with ``active.medium`` and
+``active.blend_progress``).  On a ``medium`` change the active set moves linearly to the
+new medium's set over ``transition_steps`` control periods
+(:class:`amphibious_planner.core.dynamics.LimitBlender`); every change is an ordinary
+parameter change, so other nodes follow it through ``/parameter_events`` and
+``ros2 param get /dynamics_server active.max_speed`` works.  Sets that are invalid as a
+whole (max < min, negative limits, a speed without the acceleration to reach it) are
+rejected with a reason and the previous set is kept.
+"""
+
+from typing import Dict, List
+
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from . import qos
+from .ros_parameters import declare, snapshot
+from ..core.config import medium_limits
+from ..core.dynamics import DynamicLimits, LimitBlender, MEDIA
+from ..core.parameters import (DYNAMICS_SPECS, float_spec, LIMIT_FIELDS, limit_specs,
+                               string_spec)
+
+ACTIVE_SPECS = limit_specs('active') + (
+    string_spec('active.medium', 'unknown',
+                'Medium the active set belongs to or is blending to (set by the server).'),
+    float_spec('active.blend_progress', 1.0, 0.0, 1.0,
+               'Fraction of the current transition done, 1 when settled (set by the server).'),
+)
+NODE_SPECS = DYNAMICS_SPECS + ACTIVE_SPECS + (
+    float_spec('control_rate', 10.0, 0.5, 200.0,
+               'Blend step rate, Hz: one transition step per control period.',
+               read_only=True),
+)
+_ACTIVE = {s.name for s in ACTIVE_SPECS}
+_SETS = {s.name for s in DYNAMICS_SPECS}
+
+
+class DynamicsServer(Node):
+    """Thin wrapper around :class:`LimitBlender`; the parameters are the interface."""
+
+    def __init__(self, **kwargs):
+        super().__init__('dynamics_server', **kwargs)
+        declare(self, NODE_SPECS)
+        self._internal = False
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        values = snapshot(self, DYNAMICS_SPECS)
+        problem = self._problems(values)
+        if problem:
+            raise SystemExit(f'dynamics_server: invalid parameters: {problem}')
+        self._blender = LimitBlender(medium_limits(values), values['transition_steps'])
+        self._medium = 'unknown'
+        self._publish_active()
+        self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
+        self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_timer)
+
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _problems(values: Dict) -> str:
+        for m in MEDIA:
+            problem = DynamicLimits.from_mapping(values, m + '.').problems()
+            if problem:
+                return f'{m}: {problem}'
+        return ''
+
+    def _validate(self, params: List[Parameter]) -> SetParametersResult:
+        names = {p.name for p in params}
+        if names & _ACTIVE and not self._internal:
+            return SetParametersResult(successful=False,
+                                       reason='active.* is set by the server; change land.* '
+                                              'or water.* instead')
+        if names & _SETS:
+            values = snapshot(self, DYNAMICS_SPECS)
+            values.update({p.name: p.value for p in params if p.name in _SETS})
+            problem = self._problems(values)
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params: List[Parameter]) -> None:
+        if any(p.name in _SETS for p in params):
+            values = snapshot(self, DYNAMICS_SPECS)
+            self._blender.set_limits(medium_limits(values), values['transition_steps'])
+            self.get_logger().info('limit sets changed; blending to the new set')
+
+    # ------------------------------------------------------------------ loop
+    def _on_medium(self, msg: String) -> None:
+        medium = msg.data
+        if medium not in MEDIA:
+            return              # 'unknown' (or garbage) keeps the current set
+        if self._medium == 'unknown':
+            # First decision: nothing was moving yet, take the set at once.
+            values = snapshot(self, DYNAMICS_SPECS)
+            self._blender = LimitBlender(medium_limits(values), values['transition_steps'],
+                                         initial_medium=medium)
+        elif self._blender.set_medium(medium):
+            self.get_logger().info(f'medium {self._medium} -> {medium}: blending over '
+                                   f'{self.get_parameter("transition_steps").value} steps')
+        self._medium = medium
+        self._publish_active()
+
+    def _on_timer(self) -> None:
+        if self._blender.blending:
+            self._blender.step()
+            self._publish_active()
+
+    def _publish_active(self) -> None:
+        active = self._blender.active
+        params = [Parameter('active.' + k, Parameter.Type.DOUBLE, float(getattr(active, k)))
+                  for k in LIMIT_FIELDS]
+        params.append(Parameter('active.medium', Parameter.Type.STRING,
+                                self._blender.target_medium if self._medium != 'unknown'
+                                else 'unknown'))
+        params.append(Parameter('active.blend_progress', Parameter.Type.DOUBLE,
+                                float(self._blender.progress)))
+        self._internal = True
+        try:
+            # Atomically: one parameter event, so no follower ever sees half a set.
+            self.set_parameters_atomically(params)
+        finally:
+            self._internal = False
+
+
+def main(args=None) -> None:
+    """Entry point of ``ros2 run amphibious_planner dynamics_server``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = DynamicsServer()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,100 @@
+"""
+RViz markers of one planner cycle.
+
+Candidate rollouts coloured by score, the chosen one, the heading target and virtual goal,
+the APF force arrows, and the medium with the planner status.
+"""
+
+from typing import List
+
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point, Vector3
+import numpy as np
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .conversions import score_colour
+from ..core.hybrid import PlanResult
+
+NS = 'amphibious_planner'
+_LIFETIME = Duration(sec=1, nanosec=0)
+
+
+def _marker(header: Header, mid: int, kind: int, ns: str) -> Marker:
+    m = Marker()
+    m.header = header
+    m.ns = ns
+    m.id = mid
+    m.type = kind
+    m.action = Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.lifetime = _LIFETIME
+    return m
+
+
+def _p(v) -> Point:
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def plan_markers(result: PlanResult, position: np.ndarray, stamp: Time, frame: str,
+                 max_rollouts: int = 150) -> MarkerArray:
+    """Build the MarkerArray of one cycle (at most ``max_rollouts`` candidates drawn)."""
+    header = Header(stamp=stamp, frame_id=frame)
+    out: List[Marker] = []
+    w = result.window
+    if w is not None and len(w.commands):
+        k = len(w.commands)
+        pick = np.unique(np.linspace(0, k - 1, min(k, max_rollouts)).astype(int))
+        finite = w.scores[np.isfinite(w.scores)]
+        lo, hi = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+        lines = _marker(header, 0, Marker.LINE_LIST, NS + '/candidates')
+        lines.scale.x = 0.008
+        for i in pick:
+            c = score_colour(float(w.scores[i]), lo, hi)
+            pts = np.vstack([position[None], w.positions[i]])
+            for a, b in zip(pts[:-1:3], pts[3::3]):
+                lines.points += [_p(a), _p(b)]
+                lines.colors += [c, c]
+        out.append(lines)
+        chosen = _marker(header, 1, Marker.LINE_STRIP, NS + '/chosen')
+        chosen.scale.x = 0.03
+        chosen.color = ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0)
+        if result.window.index >= 0:
+            chosen.points = [_p(position)] + [_p(p) for p in w.positions[w.index]]
+        else:
+            chosen.action = Marker.DELETE
+        out.append(chosen)
+    for mid, (point, colour, ns) in enumerate(((result.heading_target, (1.0, 0.6, 0.0),
+                                                'heading_target'),
+                                               (result.virtual_goal, (0.9, 0.0, 0.9),
+                                                'virtual_goal'))):
+        m = _marker(header, 10 + mid, Marker.SPHERE, NS + '/' + ns)
+        if point is None:
+            m.action = Marker.DELETE
+        else:
+            m.pose.position = _p(point)
+            m.scale = Vector3(x=0.2, y=0.2, z=0.2)
+            m.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=0.9)
+        out.append(m)
+    if result.forces is not None:
+        f = result.forces
+        vectors = ((f.attraction, (0.0, 0.8, 0.0), 'attraction'),
+                   (f.repulsion, (0.9, 0.1, 0.1), 'repulsion'),
+                   (f.total, (0.1, 0.3, 1.0), 'resultant'))
+        for mid, (vec, colour, ns) in enumerate(vectors):
+            m = _marker(header, 20 + mid, Marker.ARROW, NS + '/force_' + ns)
+            n = float(np.linalg.norm(vec))
+            # log-scaled length: forces span 1e-3 .. 1e5 N
+            length = 0.0 if n < 1e-9 else 0.25 * np.log10(1.0 + n)
+            end = position + (vec / n * length if n > 1e-9 else 0.0)
+            m.points = [_p(position), _p(end)]
+            m.scale = Vector3(x=0.03, y=0.06, z=0.08)
+            m.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=1.0)
+            out.append(m)
+    text = _marker(header, 30, Marker.TEXT_VIEW_FACING, NS + '/status')
+    text.pose.position = _p(position + np.array([0.0, 0.0, 0.6]))
+    text.scale.z = 0.2
+    text.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+    text.text = f'{result.medium}: {result.status}'
+    out.append(text)
+    return MarkerArray(markers=out)

@@ -1,0 +1,424 @@
+"""
+``planner``: odometry + obstacles + goal + medium + active limits -> ``cmd_vel``.
+
+Subscriptions only cache (with their receive time); one timer at ``control_rate`` reads a
+parameter snapshot, checks that every input is fresh, runs
+:meth:`amphibious_planner.core.hybrid.HybridPlanner.plan` and publishes ``cmd_vel``
+(geometry_msgs/Twist, body frame), ``planner/plan`` (chosen rollout), ``planner/markers``,
+``planner/status`` and ``diagnostics``.  Any stop reason (no goal, medium unknown, stale
+odometry or obstacles, no limits yet, goal reached, an exception in the cycle) publishes a
+zero Twist and says why.
+
+The active limits come from the dynamics server's ``active.*`` parameters: read once the
+server answers, then followed through ``/parameter_events``.  If the server disappears the
+last limits are kept (with a WARN); when it returns, it is followed again.
+"""
+
+import math
+import time
+import traceback
+from typing import Dict, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Twist
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import qos_profile_parameter_events
+from sensor_msgs.msg import LaserScan, PointCloud2
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from . import qos
+from .conversions import (body_to_odom, cloud_to_points, command_to_twist, goal_to_array,
+                          odom_to_state, Rejected, rollout_to_path, scan_to_points)
+from .markers import plan_markers
+from .ros_parameters import declare, snapshot
+from ..core.config import planner_config, planner_problems
+from ..core.dynamic_window import RobotState
+from ..core.dynamics import DynamicLimits
+from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
+                           UNREACHABLE)
+from ..core.parameters import (bool_spec, float_spec, LIMIT_FIELDS, PLANNER_SPECS,
+                               resolve, string_spec)
+
+NODE_SPECS = PLANNER_SPECS + (
+    string_spec('odom_frame', 'odom', 'Odometry frame: the planning frame.', read_only=True),
+    string_spec('base_frame', 'base_link', 'Body frame; body-frame clouds and scans are '
+                'transformed with the latest odometry pose.', read_only=True),
+    string_spec('dynamics_server', 'dynamics_server',
+                'Name of the dynamics server node (relative names resolve in this '
+                "node's namespace).", read_only=True),
+    float_spec('odom_timeout', 0.5, 0.01, 60.0, 'Odometry older than this stops the robot, s.'),
+    float_spec('obstacle_timeout', 1.0, 0.01, 60.0,
+               'Obstacle data older than this stops the robot when expect_obstacles, s.'),
+    bool_spec('expect_obstacles', True,
+              'True: no fresh obstacle cloud or scan means stop (never drive blind).'),
+    bool_spec('publish_markers', True, 'Publish planner/markers every cycle.'),
+)
+_PLANNER = {s.name for s in PLANNER_SPECS}
+
+
+class _Cached:
+    """The latest message of one input with its receive time (node clock, s)."""
+
+    __slots__ = ('value', 'stamp')
+
+    def __init__(self):
+        self.value = None
+        self.stamp: Optional[float] = None
+
+
+class Planner(Node):
+    """Thin wrapper around :class:`HybridPlanner`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('planner', **kwargs)
+        declare(self, NODE_SPECS)
+        values = snapshot(self, PLANNER_SPECS)
+        problem = planner_problems(planner_config(values))
+        if problem:
+            raise SystemExit(f'planner: invalid parameters: {problem}')
+        self._config = planner_config(values)
+        self._planner = HybridPlanner(self._config)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+
+        self._odom = _Cached()
+        self._cloud = _Cached()
+        self._scan = _Cached()
+        self._medium = 'unknown'
+        self._limits: Optional[DynamicLimits] = None
+        self._limit_values: Dict[str, float] = {}
+        self._limits_rx: Optional[float] = None
+        self._last_cycle_t: Optional[float] = None
+        self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0}
+        self.errors = 0
+        self.cycles = 0
+        self._cycle_ms = 0.0
+        self._status = 'starting'
+        self._last_status_pub = None
+        self._result: Optional[PlanResult] = None
+
+        self._cmd = self.create_publisher(Twist, 'cmd_vel', qos.COMMAND)
+        self._plan = self.create_publisher(Path, 'planner/plan', 10)
+        self._markers = self.create_publisher(MarkerArray, 'planner/markers', 10)
+        self._status_pub = self.create_publisher(String, 'planner/status', 10)
+        self._diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.create_subscription(Odometry, 'odom', self._on_odom, qos.SENSOR)
+        self.create_subscription(PointCloud2, 'obstacles', self._on_cloud, qos.SENSOR)
+        self.create_subscription(LaserScan, 'scan', self._on_scan, qos.SENSOR)
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
+        self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
+
+        server = self.get_parameter('dynamics_server').value
+        ns = self.get_namespace().rstrip('/')
+        self._server = server if server.startswith('/') else f'{ns}/{server}'
+        self._params_client = AsyncParameterClient(self, self._server)
+        self._pending = None
+        self._pending_since = 0.0
+        self.create_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
+                                 qos_profile_parameter_events)
+        self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_timer)
+        self.create_timer(1.0, self._on_diagnostics)
+        self.create_timer(1.0, self._poll_server)
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _reject(self, kind: str, why: str) -> None:
+        self.rejected[kind] += 1
+        self.get_logger().warning(f'rejected {kind}: {why}', throttle_duration_sec=1.0)
+
+    def _frame_ok(self, kind: str, frame: str, allow_body: bool = True) -> bool:
+        odom = self.get_parameter('odom_frame').value
+        base = self.get_parameter('base_frame').value
+        if frame == odom or (allow_body and frame == base):
+            return True
+        self._reject(kind, f'frame {frame!r} is neither {odom!r}'
+                     + (f' nor {base!r}' if allow_body else ''))
+        return False
+
+    # ------------------------------------------------------------------ parameters
+    def _validate(self, params) -> SetParametersResult:
+        changed = {p.name: p.value for p in params if p.name in _PLANNER}
+        if not changed:
+            return SetParametersResult(successful=True)
+        values = snapshot(self, PLANNER_SPECS)
+        values.update(changed)
+        try:
+            cfg = planner_config(resolve(PLANNER_SPECS, values, 'parameters'))
+        except ValueError as e:
+            return SetParametersResult(successful=False, reason=str(e))
+        problem = planner_problems(cfg)
+        return SetParametersResult(successful=problem is None, reason=problem or '')
+
+    def _apply(self, params) -> None:
+        if any(p.name in _PLANNER for p in params):
+            # Whole-struct swap: the next cycle sees either the old or the new set.
+            self._config = planner_config(snapshot(self, PLANNER_SPECS))
+            self._planner.set_config(self._config)
+
+    # ------------------------------------------------------------------ inputs
+    def _on_odom(self, msg: Odometry) -> None:
+        if not self._frame_ok('odom', msg.header.frame_id, allow_body=False):
+            return
+        try:
+            self._odom.value = odom_to_state(msg)
+        except Rejected as e:
+            self._reject('odom', str(e))
+            return
+        self._odom.stamp = self._now()
+
+    def _points_in_odom(self, kind: str, frame: str, points: np.ndarray):
+        if frame == self.get_parameter('odom_frame').value:
+            return points
+        if self._odom.value is None:
+            self._reject(kind, 'body-frame points before any odometry')
+            return None
+        state, rot = self._odom.value
+        return body_to_odom(points, state.position, rot)
+
+    def _on_cloud(self, msg: PointCloud2) -> None:
+        if not self._frame_ok('obstacles', msg.header.frame_id):
+            return
+        try:
+            pts = cloud_to_points(msg)
+        except Rejected as e:
+            self._reject('obstacles', str(e))
+            return
+        pts = self._points_in_odom('obstacles', msg.header.frame_id, pts)
+        if pts is not None:
+            self._cloud.value, self._cloud.stamp = pts, self._now()
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        if not self._frame_ok('scan', msg.header.frame_id):
+            return
+        try:
+            pts = scan_to_points(msg)
+        except Rejected as e:
+            self._reject('scan', str(e))
+            return
+        pts = self._points_in_odom('scan', msg.header.frame_id, pts)
+        if pts is not None:
+            self._scan.value, self._scan.stamp = pts, self._now()
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        if not self._frame_ok('goal', msg.header.frame_id, allow_body=False):
+            return
+        try:
+            goal = goal_to_array(msg)
+        except Rejected as e:
+            self._reject('goal', str(e))
+            return
+        current = self._planner.goal
+        if current is not None and np.allclose(current, goal, atol=1e-3):
+            return              # the same goal re-sent: keep the virtual-goal memory
+        self._planner.set_goal(goal)
+        self.get_logger().info(f'new goal {np.round(goal, 3).tolist()}')
+
+    def _on_medium(self, msg: String) -> None:
+        if msg.data not in ('land', 'water', 'unknown'):
+            self._reject('medium', f'unknown medium {msg.data!r}')
+            return
+        if msg.data != self._medium:
+            self.get_logger().info(f'medium: {msg.data}')
+        self._medium = msg.data
+
+    # ------------------------------------------------------------------ limits
+    def _poll_server(self) -> None:
+        """Ask the dynamics server for active.* until it answers (again after loss)."""
+        if self._limits is not None and self._limits_rx is not None and \
+                self._now() - self._limits_rx < 5.0:
+            return
+        if self._pending is not None and not self._pending.done():
+            if time.monotonic() - self._pending_since < 3.0:
+                return
+            self._pending.cancel()           # lost with the server: ask again
+        if not self._params_client.services_are_ready():
+            if self._limits is not None:
+                self.get_logger().warning(f'dynamics server {self._server} not available; '
+                                          'keeping the last limits',
+                                          throttle_duration_sec=5.0)
+            return
+        names = ['active.' + k for k in LIMIT_FIELDS]
+        self._pending = self._params_client.get_parameters(names)
+        self._pending_since = time.monotonic()
+        self._pending.add_done_callback(lambda f: self._on_server_values(names, f))
+
+    def _on_server_values(self, names, future) -> None:
+        try:
+            values = [v.double_value for v in future.result().values]
+        except Exception as e:  # noqa: B902 - a failed service call is only logged
+            self.get_logger().warning(f'reading {self._server} failed: {e}')
+            return
+        if len(values) == len(names):
+            self._set_limits(dict(zip(names, values)))
+
+    def _on_param_event(self, msg: ParameterEvent) -> None:
+        if msg.node != self._server:
+            return
+        update = {p.name: p.value.double_value
+                  for p in list(msg.changed_parameters) + list(msg.new_parameters)
+                  if p.name.startswith('active.') and p.name[7:] in LIMIT_FIELDS}
+        if update:
+            merged = dict(self._limit_values)
+            merged.update(update)
+            self._set_limits(merged)
+
+    def _set_limits(self, values: Dict[str, float]) -> None:
+        self._limits_rx = self._now()
+        if not all(('active.' + k) in values for k in LIMIT_FIELDS):
+            return
+        limits = DynamicLimits.from_mapping(values, 'active.')
+        problem = limits.problems()
+        if problem:
+            self.get_logger().warning(f'ignoring invalid active limits: {problem}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._limit_values = dict(values)
+        self._limits = limits
+
+    # ------------------------------------------------------------------ cycle
+    def _stop_reason(self, now: float) -> Optional[str]:
+        if self._last_cycle_t is not None and now < self._last_cycle_t:
+            # The clock went back (simulator restart): everything cached is suspect.
+            self._odom.stamp = self._cloud.stamp = self._scan.stamp = None
+            self._planner.reset_clock()
+            return 'clock_jumped_back'
+        if self._odom.stamp is None:
+            return 'no_odometry'
+        if now - self._odom.stamp > self.get_parameter('odom_timeout').value:
+            return 'odometry_stale'
+        if self._limits is None:
+            return 'no_dynamic_limits'
+        if self.get_parameter('expect_obstacles').value:
+            timeout = self.get_parameter('obstacle_timeout').value
+            fresh = [s for s in (self._cloud.stamp, self._scan.stamp)
+                     if s is not None and now - s <= timeout]
+            if not fresh:
+                return 'obstacles_stale'
+        return None
+
+    def _on_timer(self) -> None:
+        t0 = time.perf_counter()
+        now = self._now()
+        command = np.zeros(3)
+        try:
+            reason = self._stop_reason(now)
+            self._last_cycle_t = now
+            if reason is not None:
+                status = reason
+                self._result = None
+            else:
+                state, _ = self._odom.value
+                clouds = [c.value for c in (self._cloud, self._scan)
+                          if c.value is not None and c.stamp is not None and
+                          now - c.stamp <= self.get_parameter('obstacle_timeout').value]
+                cloud = np.vstack(clouds) if clouds else np.zeros((0, 3))
+                result = self._planner.plan(RobotState(state.position, state.yaw, state.v,
+                                                       state.w, state.vz),
+                                            cloud, self._medium, self._limits, now)
+                self._result = result
+                status = result.status
+                command = clamp_command(result.command, self._limits,
+                                        self._medium != 'water')
+                self._publish_debug(result, state.position)
+        except Exception as e:  # noqa: B902 - any failure in a cycle must stop the robot
+            self.errors += 1
+            status = f'error: {type(e).__name__}: {e}'
+            command = np.zeros(3)
+            self.get_logger().error(f'cycle failed: {traceback.format_exc(limit=3)}',
+                                    throttle_duration_sec=1.0)
+        if not np.all(np.isfinite(command)):
+            command = np.zeros(3)
+        self._cmd.publish(command_to_twist(command))
+        self.cycles += 1
+        self._cycle_ms = 1e3 * (time.perf_counter() - t0)
+        if status != self._status or self._last_status_pub is None or \
+                now - self._last_status_pub >= 1.0 or now < self._last_status_pub:
+            if status != self._status and status in ('tracking', GOAL_REACHED):
+                self.get_logger().info(f'status: {status}')
+            elif status != self._status:
+                self.get_logger().warning(f'status: {status}')
+            self._status_pub.publish(String(data=status))
+            self._last_status_pub = now
+        self._status = status
+
+    def _publish_debug(self, result: PlanResult, position: np.ndarray) -> None:
+        stamp = self.get_clock().now().to_msg()
+        frame = self.get_parameter('odom_frame').value
+        w = result.window
+        if w is not None and w.index >= 0 and self._plan.get_subscription_count() > 0:
+            self._plan.publish(rollout_to_path(w.positions[w.index], w.yaws[w.index],
+                                               stamp, frame))
+        if self.get_parameter('publish_markers').value and \
+                self._markers.get_subscription_count() > 0:
+            self._markers.publish(plan_markers(result, position, stamp, frame))
+
+    def _on_diagnostics(self) -> None:
+        now = self._now()
+        st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: planner',
+                              hardware_id='planner')
+        stopped = self._status not in ('tracking', 'escaping_local_minimum', GOAL_REACHED)
+        st.level = DiagnosticStatus.ERROR if self._status.startswith('error') else \
+            DiagnosticStatus.WARN if stopped or self._status == UNREACHABLE else \
+            DiagnosticStatus.OK
+        st.message = self._status
+        r = self._result
+
+        def age(stamp):
+            return 'nan' if stamp is None else f'{now - stamp:.3f}'
+        st.values = [
+            KeyValue(key='status', value=self._status),
+            KeyValue(key='medium', value=self._medium),
+            KeyValue(key='cycle_ms', value=f'{self._cycle_ms:.2f}'),
+            KeyValue(key='cycles', value=str(self.cycles)),
+            KeyValue(key='errors', value=str(self.errors)),
+            KeyValue(key='odom_age_s', value=age(self._odom.stamp)),
+            KeyValue(key='obstacles_age_s', value=age(self._cloud.stamp)),
+            KeyValue(key='scan_age_s', value=age(self._scan.stamp)),
+            KeyValue(key='obstacle_points', value=str(r.obstacle_points if r else 0)),
+            KeyValue(key='obstacle_count', value=str(r.obstacle_count if r else 0)),
+            KeyValue(key='goal_distance_m',
+                     value=f'{r.goal_distance:.3f}' if r is not None and
+                     math.isfinite(r.goal_distance) else 'nan'),
+            KeyValue(key='virtual_goals', value=str(self._planner.vgm.escapes)),
+            KeyValue(key='active_max_speed',
+                     value='nan' if self._limits is None else f'{self._limits.max_speed:.4f}'),
+        ] + [KeyValue(key=f'rejected_{k}', value=str(v)) for k, v in self.rejected.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag.publish(arr)
+
+    def stop(self) -> None:
+        """Publish a zero Twist (on shutdown)."""
+        self._cmd.publish(Twist())
+
+
+def main(args=None) -> None:
+    """Entry point of ``ros2 run amphibious_planner planner``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = Planner()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.stop()
+            except Exception:  # noqa: B902 - the context may already be shut down
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

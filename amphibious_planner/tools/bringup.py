@@ -1,0 +1,191 @@
+"""
+``bringup``: start the four nodes as separate processes, watch them, report, stop them.
+
+    bringup [--world NAME|FILE] [--namespace NS] [--until-goal] [--timeout S]
+            [--real-time-factor F] [--plot OUT.png] [--json]
+
+Each node runs as its own process with the installed YAML file(s) and
+``use_sim_time:=true`` (fish_sim publishes the clock).  bringup sends the world's goal on
+``goal_pose``, prints progress, and at the end prints one JSON summary with the keys of
+``simulate --json``.  Ctrl-C / SIGTERM are forwarded; every child is stopped (SIGINT, then
+SIGTERM, then SIGKILL) and also dies with bringup if bringup itself is killed; the exit
+status is non-zero if a child died.  DDS stays on this machine:
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and, without ``ROS_DOMAIN_ID``, a
+free-looking domain is picked and printed.
+"""
+
+import ctypes
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from typing import Dict, List, Optional
+
+from .common import ArgumentParser, fail, load_world_arg, UsageError
+from ..resources import config_path, world_path
+
+NODES = ('fish_sim', 'environment_detector', 'dynamics_server', 'planner')
+PARAM_FILES = {'fish_sim': ['dynamics.yaml'],
+               'environment_detector': ['environment_detector.yaml'],
+               'dynamics_server': ['dynamics.yaml'],
+               'planner': ['planner.yaml']}
+
+
+def build_parser() -> ArgumentParser:
+    """Build the command-line interface."""
+    p = ArgumentParser(prog='bringup', description='Launch-free bring-up of the closed loop.')
+    p.add_argument('--world', default=None, help='world (default: amphibious_demo)')
+    p.add_argument('--namespace', default='', help='namespace for the whole robot')
+    p.add_argument('--until-goal', action='store_true',
+                   help='stop once the planner reports goal_reached')
+    p.add_argument('--timeout', type=float, default=None, metavar='S',
+                   help='stop after this many wall-clock seconds')
+    p.add_argument('--real-time-factor', type=float, default=1.0, metavar='F',
+                   help='simulated seconds per wall second (default 1)')
+    p.add_argument('--plot', metavar='OUT.png', default=None)
+    p.add_argument('--json', action='store_true', help='print only the JSON summary')
+    p.add_argument('--node-arg', action='append', default=[], metavar='NODE:ARG',
+                   help='extra ROS argument for one node, e.g. planner:-p dwa.horizon_s:=2.0 '
+                        '(repeatable)')
+    return p
+
+
+def _die_with_parent() -> None:
+    """Child preexec: get SIGTERM when bringup dies, whatever killed it (Linux)."""
+    os.setsid()
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def start_nodes(world: str, namespace: str, rtf: float,
+                extra: Dict[str, List[str]]) -> Dict[str, subprocess.Popen]:
+    """Start every node as a child process; returns {name: Popen}."""
+    procs = {}
+    for name in NODES:
+        cmd = [sys.executable, '-m', f'amphibious_planner.nodes.{name}', '--ros-args']
+        if namespace:
+            cmd += ['-r', f'__ns:=/{namespace.strip("/")}']
+        for f in PARAM_FILES[name]:
+            cmd += ['--params-file', config_path(f)]
+        if name == 'fish_sim':
+            cmd += ['-p', f'world:={world}', '-p', f'real_time_factor:={rtf}']
+        else:
+            cmd += ['-p', 'use_sim_time:=true']
+        cmd += extra.get(name, [])
+        procs[name] = subprocess.Popen(cmd, preexec_fn=_die_with_parent)
+    return procs
+
+
+def stop_nodes(procs: Dict[str, subprocess.Popen], grace: float = 5.0) -> Dict[str, int]:
+    """Stop every child: SIGINT, then SIGTERM, then SIGKILL; return their exit codes."""
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        alive = [p for p in procs.values() if p.poll() is None]
+        if not alive:
+            break
+        for p in alive:
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline and any(p.poll() is None for p in alive):
+            time.sleep(0.05)
+    return {n: p.wait() for n, p in procs.items()}
+
+
+class _Stop(Exception):
+    pass
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of the ``bringup`` executable."""
+    args = build_parser().parse_args(argv)
+    try:
+        world = load_world_arg(args.world)
+        if args.timeout is not None and not args.timeout > 0:
+            raise UsageError('--timeout must be > 0')
+        if not 0.01 <= args.real_time_factor <= 100.0:
+            raise UsageError('--real-time-factor must be in [0.01, 100]')
+        extra: Dict[str, List[str]] = {}
+        for item in args.node_arg:
+            node, _, arg = item.partition(':')
+            if node not in NODES or not arg:
+                raise UsageError(f'--node-arg {item!r}: expected NODE:ARG with NODE in '
+                                 f'{", ".join(NODES)}')
+            extra.setdefault(node, []).extend(arg.split())
+    except UsageError as e:
+        fail('bringup', e)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        os.environ['ROS_DOMAIN_ID'] = str(random.randint(20, 200))
+    say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
+    say(f'bringup: world {world.name}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, '
+        f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
+        f'namespace {args.namespace or "/"}')
+
+    # rclpy only after the environment is settled.
+    import rclpy
+    from .monitor import Monitor
+
+    stop_reason = {'why': None}
+
+    def on_signal(signum, _frame):
+        stop_reason['why'] = signal.Signals(signum).name
+        raise _Stop()
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    procs: Dict[str, subprocess.Popen] = {}
+    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=true'] +
+               (['-r', f'__ns:=/{args.namespace.strip("/")}'] if args.namespace else []))
+    monitor = Monitor(world)
+    t_start = time.monotonic()
+    died = None
+    try:
+        procs = start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
+                            extra)
+        last_report = 0.0
+        while True:
+            rclpy.spin_once(monitor, timeout_sec=0.05)
+            monitor.send_goal_if_due()
+            for name, p in procs.items():
+                if p.poll() is not None:
+                    died = f'{name} exited with {p.returncode}'
+                    raise _Stop()
+            wall = time.monotonic() - t_start
+            if wall - last_report >= 5.0:
+                last_report = wall
+                say(monitor.progress_line(wall))
+            if args.until_goal and monitor.reached:
+                stop_reason['why'] = 'goal reached'
+                break
+            if args.timeout is not None and wall > args.timeout:
+                stop_reason['why'] = 'timeout'
+                break
+    except _Stop:
+        pass
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        codes = stop_nodes(procs) if procs else {}
+        wall = time.monotonic() - t_start
+        summary = monitor.summary(wall, died or stop_reason['why'] or 'stopped')
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+    if args.plot:
+        from .plotting import plot_run
+        plot_run(world, monitor.as_result(summary), args.plot)
+        summary['plot'] = args.plot
+    summary['exit_codes'] = codes
+    say(f'bringup: {summary["status"]}; children exited with {codes}')
+    print(json.dumps(summary), flush=True)
+    clean = all(c in (0, -signal.SIGINT, -signal.SIGTERM) for c in codes.values())
+    return 1 if died or not clean else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,136 @@
+"""
+The bring-up monitor: a small node that sends the goal and records the run.
+
+It subscribes what a user would watch (``odom``, ``medium``, ``planner/status``,
+``diagnostics`` with the simulator's ground truth and the planner's cycle time) and turns
+it into the summary of ``simulate --json``.
+"""
+
+import math
+import time
+from typing import Any, Dict, List
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from ..core.simulation import SimulationResult
+from ..core.world import World
+from ..nodes import qos
+
+
+class Monitor(Node):
+    """Records odometry, media, statuses and ground truth; sends the goal."""
+
+    def __init__(self, world: World):
+        super().__init__('bringup_monitor')
+        self.world = world
+        self.positions: List[np.ndarray] = []
+        self.media: List[str] = []
+        self.medium = 'unknown'
+        self.medium_changes: List[str] = []
+        self.status = 'starting'
+        self.reached = False
+        self.sim_time = 0.0
+        self.min_clearance = math.inf
+        self.collisions = 0
+        self.cycle_ms: List[float] = []
+        self._goal_sent = -math.inf
+        self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
+        self.create_subscription(Odometry, 'odom', self._on_odom, qos.SENSOR)
+        self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
+        self.create_subscription(String, 'planner/status', self._on_status, 10)
+        self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 50)
+
+    def send_goal_if_due(self) -> None:
+        """Send the world's goal once a second until the planner has it."""
+        now = time.monotonic()
+        if self.status not in ('starting', 'no_goal') or now - self._goal_sent < 1.0:
+            return
+        self._goal_sent = now
+        msg = PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.header.stamp = self.get_clock().now().to_msg()
+        g = self.world.goal
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, g)
+        msg.pose.orientation.w = 1.0
+        self._goal_pub.publish(msg)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        self.positions.append(np.array([p.x, p.y, p.z]))
+        self.media.append(self.medium)
+        self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+    def _on_medium(self, msg: String) -> None:
+        if msg.data != self.medium:
+            self.medium_changes.append(msg.data)
+        self.medium = msg.data
+
+    def _on_status(self, msg: String) -> None:
+        self.status = msg.data
+        if msg.data == 'goal_reached':
+            self.reached = True
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            if st.name.endswith('ground_truth'):
+                self.min_clearance = min(self.min_clearance,
+                                         float(values.get('min_clearance_m', 'inf')))
+                self.collisions = max(self.collisions, int(values.get('collisions', 0)))
+            elif st.name.endswith(': planner') and 'cycle_ms' in values:
+                self.cycle_ms.append(float(values['cycle_ms']))
+
+    def progress_line(self, wall: float) -> str:
+        """One line of progress for the terminal."""
+        p = self.positions[-1] if self.positions else self.world.start
+        d = float(np.linalg.norm(p - self.world.goal))
+        return (f'[{wall:6.1f} s wall | {self.sim_time:7.1f} s sim] medium {self.medium:7s} '
+                f'status {self.status:24s} at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}), '
+                f'{d:.2f} m to goal')
+
+    def summary(self, wall: float, why: str) -> Dict[str, Any]:
+        """Return the run summary with the keys of ``simulate --json``."""
+        pos = np.array(self.positions) if self.positions else self.world.start[None]
+        length = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
+        known = [m for m in self.medium_changes if m in ('land', 'water')]
+        switches = sum(1 for a, b in zip(known, known[1:]) if a != b)
+        status = 'reached' if self.reached else why
+        return {
+            'reached': bool(self.reached),
+            'collided': self.collisions > 0,
+            'min_clearance_m': None if not math.isfinite(self.min_clearance)
+            else round(self.min_clearance, 4),
+            'path_length_m': round(length, 4),
+            'steps': int(round(self.sim_time * 10.0)),
+            'sim_time_s': round(self.sim_time, 3),
+            'wall_time_s': round(wall, 3),
+            'mean_step_ms': round(float(np.mean(self.cycle_ms)), 3) if self.cycle_ms else None,
+            'medium_switches': switches,
+            'status': status,
+            'world': self.world.name,
+            'method': 'hybrid',
+            'final_goal_distance_m': round(float(np.linalg.norm(pos[-1] - self.world.goal)),
+                                           4),
+            'stopped_because': why,
+        }
+
+    def as_result(self, s: Dict[str, Any]) -> SimulationResult:
+        """Return the recorded run as a :class:`SimulationResult` for plotting."""
+        pos = np.array(self.positions) if self.positions else self.world.start[None]
+        true_media = list(self.world.medium_at(pos))
+        return SimulationResult(
+            world=self.world.name, method='hybrid (ROS)', reached=s['reached'],
+            collided=s['collided'], status=s['status'], steps=s['steps'],
+            sim_time_s=s['sim_time_s'], wall_time_s=s['wall_time_s'],
+            mean_step_ms=s['mean_step_ms'] or 0.0, max_step_ms=0.0,
+            path_length_m=s['path_length_m'],
+            min_clearance_m=s['min_clearance_m'] if s['min_clearance_m'] is not None
+            else math.inf, medium_switches=s['medium_switches'],
+            final_goal_distance_m=s['final_goal_distance_m'], virtual_goals=0,
+            positions=pos, commands=np.zeros((len(pos), 3)), media=self.media,
+            true_media=true_media, obstacle_distances=self.world.obstacle_distances(pos))
