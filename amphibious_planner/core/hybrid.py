@@ -90,6 +90,7 @@ class HybridPlanner:
         self.config = config
         self.use_apf = use_apf
         self.goal: Optional[np.ndarray] = None
+        self.goal_done = False
         self.vgm = VirtualGoalManager(config.apf)
 
     def set_config(self, config: PlannerConfig) -> None:
@@ -103,6 +104,7 @@ class HybridPlanner:
 
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
+        self.goal_done = False
         if goal is None:
             self.goal = None
             return
@@ -131,7 +133,10 @@ class HybridPlanner:
             return PlanResult(zero, MEDIUM_UNKNOWN, medium)
         q = np.asarray(state.position, dtype=float)
         goal_dist = float(np.linalg.norm(q - self.goal))
-        if goal_dist <= cfg.goal_tolerance:
+        if self.goal_done or goal_dist <= cfg.goal_tolerance:
+            # Reached is final until a new goal: drifting out of the tolerance while the
+            # robot comes to rest must not restart the approach.
+            self.goal_done = True
             return PlanResult(zero, GOAL_REACHED, medium, goal_distance=goal_dist)
 
         planar = medium == 'land'

@@ -30,7 +30,7 @@ from .conversions import body_to_odom, points_to_cloud, sec_to_stamp, state_to_o
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
 from ..core.fish_model import FishModel, FishParams
-from ..core.parameters import float_spec, int_spec, limit_specs, string_spec
+from ..core.parameters import bool_spec, float_spec, int_spec, limit_specs, string_spec
 from ..core.perception import SimulatedSensor
 from ..core.world import load_world, WorldError
 from ..resources import world_path
@@ -58,6 +58,10 @@ NODE_SPECS = LIMIT_SPECS + (
     string_spec('base_frame', 'base_link', 'Body frame.', read_only=True),
     string_spec('obstacles_frame', 'odom',
                 'Frame the obstacle cloud is published in: odom_frame or base_frame.'),
+    bool_spec('publish_odom', True,
+              'Fault injection: false stops odometry (the fish keeps moving).'),
+    bool_spec('publish_obstacles', True,
+              'Fault injection: false stops the obstacle cloud.'),
 )
 
 
@@ -135,8 +139,9 @@ class FishSim(Node):
         s = self.state
         frame = self.get_parameter('odom_frame').value
         base = self.get_parameter('base_frame').value
-        self._odom.publish(state_to_odom(s.position, s.yaw, s.v, s.w, s.vz, stamp, frame,
-                                         base))
+        if self.get_parameter('publish_odom').value:
+            self._odom.publish(state_to_odom(s.position, s.yaw, s.v, s.w, s.vz, stamp, frame,
+                                             base))
         clearance = float(self.world.clearance(s.position[None])[0])
         self.min_clearance = min(self.min_clearance, clearance)
         if clearance < 0.0:
@@ -160,7 +165,8 @@ class FishSim(Node):
                 c, sn = math.cos(s.yaw), math.sin(s.yaw)
                 rot = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
                 pts = body_to_odom(pts - s.position[None], np.zeros(3), rot.T)
-            self._obstacles.publish(points_to_cloud(pts, stamp, out_frame))
+            if self.get_parameter('publish_obstacles').value:
+                self._obstacles.publish(points_to_cloud(pts, stamp, out_frame))
         if self.sim_time + 1e-9 >= self._next_diag:
             self._next_diag += 0.1
             self._publish_ground_truth(clearance, stamp)

@@ -217,7 +217,8 @@ class Planner(Node):
             self._reject('goal', str(e))
             return
         current = self._planner.goal
-        if current is not None and np.allclose(current, goal, atol=1e-3):
+        if current is not None and np.allclose(current, goal, atol=1e-3) and \
+                not self._planner.goal_done:
             return              # the same goal re-sent: keep the virtual-goal memory
         self._planner.set_goal(goal)
         self.get_logger().info(f'new goal {np.round(goal, 3).tolist()}')

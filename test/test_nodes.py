@@ -1,0 +1,225 @@
+"""In-process node tests: each test has its own Context, executor and DDS domain."""
+
+import math
+
+from amphibious_planner.core.medium_detector import DetectorParams
+from amphibious_planner.core.world import GRAVITY
+from amphibious_planner.nodes import qos
+from amphibious_planner.nodes.conversions import (points_to_cloud, sec_to_stamp,
+                                                  state_to_odom)
+from amphibious_planner.nodes.dynamics_server import DynamicsServer
+from amphibious_planner.nodes.environment_detector import EnvironmentDetector
+from amphibious_planner.nodes.planner import Planner
+from geometry_msgs.msg import PoseStamped, Twist
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_harness import fresh_domain, InProcess
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2
+from std_msgs.msg import String
+
+
+@pytest.fixture
+def ros():
+    h = InProcess(fresh_domain())
+    yield h
+    h.close()
+
+
+def sim(value=True):
+    return [Parameter('use_sim_time', Parameter.Type.BOOL, value)]
+
+
+class SimClock:
+    """Drives /clock from the test and waits until a node has seen it."""
+
+    def __init__(self, ros, driver):
+        self.ros = ros
+        self.pub = driver.create_publisher(Clock, '/clock', 10)
+        self.t = 0.0
+
+    def tick(self, dt, node):
+        self.t += dt
+        self.pub.publish(Clock(clock=sec_to_stamp(self.t)))
+        target = int(round(self.t * 1e9))
+        assert self.ros.spin_until(lambda: node.get_clock().now().nanoseconds >= target - 1000,
+                                   timeout=5.0)
+
+
+def pressure_at(depth):
+    p = DetectorParams()
+    return p.atmospheric_pressure + p.water_density * GRAVITY * depth
+
+
+def test_detector_hysteresis_and_debounce_on_scripted_trace(ros):
+    det = ros.add(EnvironmentDetector(context=ros.context, parameter_overrides=sim()))
+    drv = ros.add(ros_node(ros, 'driver'))
+    clock = SimClock(ros, drv)
+    pub = drv.create_publisher(FluidPressure, 'pressure', qos.SENSOR)
+    media = []
+    drv.create_subscription(String, 'medium', lambda m: media.append(m.data), qos.LATCHED)
+    rng = np.random.default_rng(5)
+    # land, noise just under the enter threshold, deep, noise just over the exit
+    # threshold, land again: 5 s each at 20 Hz, sigma 300 Pa
+    profile = [0.0] * 100 + [0.17] * 100 + [0.6] * 100 + [0.08] * 100 + [0.0] * 100
+    for depth in profile:
+        clock.tick(0.05, det)
+        before = det._last_rx
+        pub.publish(FluidPressure(fluid_pressure=pressure_at(depth) + rng.normal(0, 300)))
+        ros.spin_until(lambda: det._last_rx != before, timeout=2.0)
+    ros.spin_for(0.2)
+    assert media == ['unknown', 'land', 'water', 'land']
+    # rejected readings are counted, not fatal
+    pub.publish(FluidPressure(fluid_pressure=float('nan')))
+    assert ros.spin_until(lambda: det.rejected == 1)
+
+
+def ros_node(ros, name):
+    import rclpy
+    return rclpy.create_node(name, context=ros.context,
+                             parameter_overrides=sim())
+
+
+def test_dynamics_blend_over_n_steps_seen_through_parameter_services(ros):
+    srv = ros.add(DynamicsServer(context=ros.context, parameter_overrides=sim() + [
+        Parameter('transition_steps', Parameter.Type.INTEGER, 5)]))
+    drv = ros.add(ros_node(ros, 'driver'))
+    clock = SimClock(ros, drv)
+    medium = drv.create_publisher(String, 'medium', qos.LATCHED)
+    client = AsyncParameterClient(drv, 'dynamics_server')
+    assert client.wait_for_services(timeout_sec=5.0)
+
+    def read(names=('active.max_speed', 'active.max_heave_speed', 'active.medium')):
+        fut = client.get_parameters(list(names))
+        assert ros.spin_until(fut.done, timeout=5.0)
+        vals = fut.result().values
+        return vals[0].double_value, vals[1].double_value, vals[2].string_value
+
+    clock.tick(0.1, srv)
+    medium.publish(String(data='land'))
+    assert ros.spin_until(lambda: srv._medium == 'land')
+    assert read() == (0.13, 0.0, 'land')
+    medium.publish(String(data='water'))
+    assert ros.spin_until(lambda: srv._medium == 'water')
+    seen = [read()[0]]
+    for _ in range(5):
+        clock.tick(0.1, srv)
+        ros.spin_for(0.05)
+        seen.append(read()[0])
+    assert seen[-1] == pytest.approx(0.23, abs=1e-12) and read()[2] == 'water'
+    assert all(b > a for a, b in zip(seen, seen[1:])), seen
+    assert len(set(np.round(seen, 9))) == 6                    # five distinct steps
+    clock.tick(0.1, srv)
+    assert read()[0] == pytest.approx(0.23, abs=1e-12)         # and it stays there
+
+
+def test_dynamics_rejects_invalid_sets_and_external_active_writes(ros):
+    srv = ros.add(DynamicsServer(context=ros.context))
+    bad = srv.set_parameters([Parameter('water.min_speed', Parameter.Type.DOUBLE, 0.5)])[0]
+    assert not bad.successful and 'exceeds max_speed' in bad.reason
+    assert srv.get_parameter('water.min_speed').value == 0.0
+    r = srv.set_parameters([Parameter('active.max_speed', Parameter.Type.DOUBLE, 1.0)])[0]
+    assert not r.successful and 'set by the server' in r.reason
+    r = srv.set_parameters([Parameter('land.max_accel', Parameter.Type.DOUBLE, -1.0)])[0]
+    assert not r.successful                                      # rclpy's range check
+    r = srv.set_parameters([Parameter('land.max_accel', Parameter.Type.DOUBLE, 0.0)])[0]
+    assert not r.successful and 'max_accel' in r.reason          # cross-field check
+    ok = srv.set_parameters([Parameter('water.max_speed', Parameter.Type.DOUBLE, 0.3)])[0]
+    assert ok.successful
+    d = srv.describe_parameter('land.max_speed')
+    assert 'Maximum surge speed' in d.description and d.floating_point_range[0].to_value == 10
+
+
+def test_planner_parameter_validation(ros):
+    node = ros.add(Planner(context=ros.context))
+    r = node.set_parameters([Parameter('apf.k_att', Parameter.Type.DOUBLE, -1.0)])[0]
+    assert not r.successful
+    zero = [Parameter(f'dwa.{k}_weight', Parameter.Type.DOUBLE, 0.0)
+            for k in ('heading', 'distance', 'velocity')]
+    r = node.set_parameters_atomically(zero)
+    assert not r.successful and 'all zero' in r.reason
+    assert node._config.dwa.heading_weight == 0.2
+    r = node.set_parameters([Parameter('dwa.horizon_s', Parameter.Type.DOUBLE, 2.0)])[0]
+    assert r.successful and node._config.dwa.horizon_s == 2.0    # next cycle uses it
+    r = node.set_parameters([Parameter('control_rate', Parameter.Type.DOUBLE, 20.0)])[0]
+    assert not r.successful                                      # read only
+    d = node.describe_parameter('apf.d0')
+    assert 'Goal influence range' in d.description
+
+
+def test_detector_rejects_inverted_band(ros):
+    det = ros.add(EnvironmentDetector(context=ros.context))
+    r = det.set_parameters([Parameter('exit_water_depth', Parameter.Type.DOUBLE, 0.5)])[0]
+    assert not r.successful and 'exit_water_depth' in r.reason
+
+
+def test_planner_callbacks_stop_reasons_and_commands(ros):
+    ros.add(DynamicsServer(context=ros.context))
+    plan = ros.add(Planner(context=ros.context, parameter_overrides=[
+        Parameter('odom_timeout', Parameter.Type.DOUBLE, 0.3)]))
+    drv = ros.add(ros_node_wall(ros, 'driver'))
+    cmds, statuses = [], []
+    drv.create_subscription(Twist, 'cmd_vel', lambda m: cmds.append(m), qos.COMMAND)
+    drv.create_subscription(String, 'planner/status', lambda m: statuses.append(m.data), 10)
+    odom = drv.create_publisher(type(state_to_odom(np.zeros(3), 0, 0, 0, 0, sec_to_stamp(0),
+                                                   'odom', 'base_link')), 'odom', qos.SENSOR)
+    cloud = drv.create_publisher(PointCloud2, 'obstacles', qos.SENSOR)
+    goal = drv.create_publisher(PoseStamped, 'goal_pose', 10)
+    medium = drv.create_publisher(String, 'medium', qos.LATCHED)
+    wall = np.stack([np.full(40, 2.0), np.linspace(-1, 1, 40), np.zeros(40)], axis=1)
+
+    def feed():
+        odom.publish(state_to_odom(np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom',
+                                   'base_link'))
+        cloud.publish(points_to_cloud(wall, sec_to_stamp(0), 'odom'))
+
+    assert ros.spin_until(lambda: 'no_odometry' in statuses, timeout=5.0)
+    assert all(c.linear.x == 0.0 and c.angular.z == 0.0 for c in cmds)
+    medium.publish(String(data='land'))
+    assert ros.spin_until(lambda: statuses and statuses[-1] == 'no_goal', timeout=8.0,
+                          step=feed)
+    g = PoseStamped()
+    g.header.frame_id = 'odom'
+    g.pose.position.x, g.pose.position.y = 5.0, 0.5
+    g.pose.orientation.w = 1.0
+    goal.publish(g)
+    n0 = len(cmds)
+    assert ros.spin_until(lambda: len(cmds) > n0 + 5 and cmds[-1].linear.x > 0.0,
+                          timeout=8.0, step=feed)
+    for c in cmds[n0:]:
+        assert math.isfinite(c.linear.x) and 0.0 <= c.linear.x <= 0.13 + 1e-9
+        assert abs(c.angular.z) <= 0.12 + 1e-9 and c.linear.z == 0.0
+    assert plan._status == 'tracking'
+
+    # malformed input: rejected and counted, the node keeps running
+    bad_cloud = points_to_cloud(wall, sec_to_stamp(0), 'odom')
+    bad_cloud.data = bytes(bad_cloud.data)[:10]
+    plan._on_cloud(bad_cloud)
+    plan._on_cloud(points_to_cloud(wall, sec_to_stamp(0), 'map'))
+    bad_scan = LaserScan()
+    bad_scan.header.frame_id = 'base_link'
+    plan._on_scan(bad_scan)
+    nan_goal = PoseStamped()
+    nan_goal.header.frame_id = 'odom'
+    nan_goal.pose.position.x = float('nan')
+    plan._on_goal(nan_goal)
+    bad_odom = state_to_odom(np.zeros(3), 0.0, 0, 0, 0, sec_to_stamp(0), 'odom', 'base_link')
+    bad_odom.pose.pose.orientation.w = 0.0
+    plan._on_odom(bad_odom)
+    assert plan.rejected == {'odom': 1, 'obstacles': 2, 'scan': 1, 'goal': 1, 'medium': 0}
+    assert np.allclose(plan._planner.goal, [5.0, 0.5, 0.0])
+
+    # odometry stops: zero command within the timeout plus one control period
+    statuses.clear()
+    ros.spin_until(lambda: 'odometry_stale' in statuses, timeout=0.3 + 0.1 + 0.3)
+    assert 'odometry_stale' in statuses
+    assert cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
+    # and resumes when it returns
+    assert ros.spin_until(lambda: statuses[-1] == 'tracking', timeout=5.0, step=feed)
+
+
+def ros_node_wall(ros, name):
+    import rclpy
+    return rclpy.create_node(name, context=ros.context)
