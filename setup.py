@@ -34,6 +34,13 @@ TEST = [
     'flake8-import-order',
     'flake8-quotes',
     'pydocstyle',
+    # colcon from PyPI: the test suite builds the package as a robot would
+    'colcon-core',
+    'colcon-ros',
+    'colcon-python-setup-py',
+    'colcon-package-selection',
+    'colcon-recursive-crawl',
+    'colcon-library-path',
 ]
 
 
