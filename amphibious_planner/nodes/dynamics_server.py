@@ -15,13 +15,12 @@ rejected with a reason and the previous set is kept.
 from typing import Dict, List
 
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from . import qos
+from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
 from ..core.dynamics import DynamicLimits, LimitBlender, MEDIA
@@ -131,17 +130,7 @@ class DynamicsServer(Node):
 
 def main(args=None) -> None:
     """Entry point of ``ros2 run amphibious_planner dynamics_server``."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = DynamicsServer()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run(DynamicsServer, args)
 
 
 if __name__ == '__main__':

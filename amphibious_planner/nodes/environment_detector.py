@@ -13,13 +13,12 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import String
 
 from . import qos
+from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import detector_params
 from ..core.medium_detector import DetectorParams, MediumDetector, UNKNOWN
@@ -113,15 +112,7 @@ class EnvironmentDetector(Node):
 
 def main(args=None) -> None:
     """Entry point of ``ros2 run amphibious_planner environment_detector``."""
-    rclpy.init(args=args)
-    node = EnvironmentDetector()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run(EnvironmentDetector, args)
 
 
 if __name__ == '__main__':

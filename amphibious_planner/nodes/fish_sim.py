@@ -18,8 +18,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -27,6 +25,7 @@ from sensor_msgs.msg import FluidPressure, PointCloud2
 
 from . import qos
 from .conversions import body_to_odom, points_to_cloud, sec_to_stamp, state_to_odom
+from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
 from ..core.fish_model import FishModel, FishParams
@@ -193,17 +192,7 @@ class FishSim(Node):
 
 def main(args=None) -> None:
     """Entry point of ``ros2 run amphibious_planner fish_sim``."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FishSim()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run(FishSim, args)
 
 
 if __name__ == '__main__':

@@ -24,8 +24,6 @@ from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_parameter_events
@@ -36,6 +34,7 @@ from visualization_msgs.msg import MarkerArray
 from . import qos
 from .conversions import (body_to_odom, cloud_to_points, command_to_twist, goal_to_array,
                           odom_to_state, Rejected, rollout_to_path, scan_to_points)
+from .entry import run
 from .markers import plan_markers
 from .ros_parameters import declare, snapshot
 from ..core.config import planner_config, planner_problems
@@ -175,38 +174,28 @@ class Planner(Node):
             return
         self._odom.stamp = self._now()
 
-    def _points_in_odom(self, kind: str, frame: str, points: np.ndarray):
-        if frame == self.get_parameter('odom_frame').value:
-            return points
-        if self._odom.value is None:
-            self._reject(kind, 'body-frame points before any odometry')
-            return None
-        state, rot = self._odom.value
-        return body_to_odom(points, state.position, rot)
+    def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
+        """Shared body of the cloud and scan callbacks: check, convert, transform, cache."""
+        if not self._frame_ok(kind, frame):
+            return
+        try:
+            pts = convert(msg)
+        except Rejected as e:
+            self._reject(kind, str(e))
+            return
+        if frame != self.get_parameter('odom_frame').value:
+            if self._odom.value is None:
+                self._reject(kind, 'body-frame points before any odometry')
+                return
+            state, rot = self._odom.value
+            pts = body_to_odom(pts, state.position, rot)
+        cache.value, cache.stamp = pts, self._now()
 
     def _on_cloud(self, msg: PointCloud2) -> None:
-        if not self._frame_ok('obstacles', msg.header.frame_id):
-            return
-        try:
-            pts = cloud_to_points(msg)
-        except Rejected as e:
-            self._reject('obstacles', str(e))
-            return
-        pts = self._points_in_odom('obstacles', msg.header.frame_id, pts)
-        if pts is not None:
-            self._cloud.value, self._cloud.stamp = pts, self._now()
+        self._on_points('obstacles', self._cloud, msg.header.frame_id, cloud_to_points, msg)
 
     def _on_scan(self, msg: LaserScan) -> None:
-        if not self._frame_ok('scan', msg.header.frame_id):
-            return
-        try:
-            pts = scan_to_points(msg)
-        except Rejected as e:
-            self._reject('scan', str(e))
-            return
-        pts = self._points_in_odom('scan', msg.header.frame_id, pts)
-        if pts is not None:
-            self._scan.value, self._scan.stamp = pts, self._now()
+        self._on_points('scan', self._scan, msg.header.frame_id, scan_to_points, msg)
 
     def _on_goal(self, msg: PoseStamped) -> None:
         if not self._frame_ok('goal', msg.header.frame_id, allow_body=False):
@@ -404,21 +393,7 @@ class Planner(Node):
 
 def main(args=None) -> None:
     """Entry point of ``ros2 run amphibious_planner planner``."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = Planner()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            try:
-                node.stop()
-            except Exception:  # noqa: B902 - the context may already be shut down
-                pass
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run(Planner, args)
 
 
 if __name__ == '__main__':
