@@ -20,8 +20,10 @@
       max_iterations: 200
       # Counteraction when |F| < ratio * |F_att| (resultant force vanishes). [0 .. 1]
       counteraction_force_ratio: 0.05
-      # Hybrid planner: counteraction when the distance to the current goal has not improved by progress_epsilon within this time (oscillation), s. [0.1 .. 600]
-      progress_window_s: 20.0
+      # Hybrid planner: counteraction when the distance to the current goal has not improved by progress_epsilon within this time (a robot that stopped), s. [0.1 .. 3600]
+      progress_window_s: 60.0
+      # Hybrid planner: counteraction when the distance to the current goal has not improved by progress_epsilon over this much travel (oscillation, circling), m. [0.05 .. 100]
+      progress_distance: 3.0
       # Point-robot APF methods: the same test over this many iterations. [1 .. 100000]
       stall_iterations: 20
       # Minimum improvement of the goal distance within the progress window, m. [0 .. 10]

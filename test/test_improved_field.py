@@ -105,3 +105,15 @@ def test_improved_forces_toward_virtual_goal_keep_fade_relative_to_real_goal():
     f_vg = improved_forces(q, vg, goal, obstacle, p)
     np.testing.assert_allclose(f_goal.repulsion, f_vg.repulsion)
     assert np.dot(f_vg.attraction, vg - q) > 0
+
+
+def test_travel_window_flags_circling_but_not_turning_on_the_spot():
+    m = ProgressMonitor(window_s=60.0, epsilon=0.05, window_m=3.0)
+    # turning on the spot for 30 s: no travel, no gain -> not stalled (time window is 60 s)
+    assert not any(m.stalled(5.0, 0.1 * k, travelled=0.0) for k in range(300))
+    m.reset()
+    # circling: 0.1 m per step on a loop whose goal distance never improves
+    flags = [m.stalled(5.0 + 0.02 * np.sin(k / 5.0), 0.5 * k, travelled=0.1 * k)
+             for k in range(60)]
+    first = flags.index(True)
+    assert 29 <= first <= 31                            # after 3 m of travel

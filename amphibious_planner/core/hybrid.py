@@ -92,6 +92,8 @@ class HybridPlanner:
         self.goal: Optional[np.ndarray] = None
         self.goal_done = False
         self.vgm = VirtualGoalManager(config.apf)
+        self._travelled = 0.0
+        self._last_q: Optional[np.ndarray] = None
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -139,6 +141,9 @@ class HybridPlanner:
             self.goal_done = True
             return PlanResult(zero, GOAL_REACHED, medium, goal_distance=goal_dist)
 
+        if self._last_q is not None:
+            self._travelled += float(np.linalg.norm(q - self._last_q))
+        self._last_q = q.copy()
         planar = medium == 'land'
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()
@@ -198,7 +203,7 @@ class HybridPlanner:
         def clearance_of(points):
             return obstacles.distance(points) - r
 
-        decision = self.vgm.decide(q, t, forces, clearance_of, planar)
+        decision = self.vgm.decide(q, t, forces, clearance_of, planar, self._travelled)
         if decision.counteracted and decision.virtual:
             forces = improved_forces(q, decision.target, goal, nearest, p, r)
         return forces, decision

@@ -47,7 +47,8 @@ class ApfParams:
     step: float = 0.1
     max_iterations: int = 200
     counteraction_force_ratio: float = 0.05
-    progress_window_s: float = 20.0
+    progress_window_s: float = 60.0
+    progress_distance: float = 3.0
     stall_iterations: int = 20
     progress_epsilon: float = 0.05
     virtual_goal_offset: float = 3.0
@@ -165,26 +166,43 @@ def evaluate_virtual_goals(q: np.ndarray, candidates: np.ndarray,
 
 # ------------------------------------------------------------------------- counteraction
 class ProgressMonitor:
-    """Detects a lack of progress toward a target over a time window (oscillation)."""
+    """
+    Detects a lack of progress toward a target (oscillation, a trap).
 
-    def __init__(self, window_s: float, epsilon: float):
+    No gain of ``epsilon`` in the distance to the target within ``window_s`` of time, or
+    (when the caller reports how far the robot has travelled) within ``window_m`` of
+    travel.  Measured in travel, a slow robot that turns on the spot for a while is not
+    "stalled"; the time window is the backstop for a robot that stopped.
+    """
+
+    def __init__(self, window_s: float, epsilon: float, window_m: Optional[float] = None):
         self.window_s = window_s
+        self.window_m = window_m
         self.epsilon = epsilon
         self.reset()
 
     def reset(self) -> None:
         """Start a new window (target changed)."""
         self._t0: Optional[float] = None
+        self._s0 = 0.0
         self._best = np.inf
 
-    def stalled(self, distance: float, t: float) -> bool:
-        """Feed the distance to the target at time t; True when the window saw no gain."""
-        if self._t0 is None or t < self._t0:
-            self._t0, self._best = t, distance
+    def stalled(self, distance: float, t: float, travelled: Optional[float] = None) -> bool:
+        """
+        Feed the distance to the target at time ``t``; True when the window saw no gain.
+
+        :param travelled: path length covered so far (cumulative), m, if known.
+        """
+        s = 0.0 if travelled is None else travelled
+        if self._t0 is None or t < self._t0 or s < self._s0:
+            self._t0, self._s0, self._best = t, s, distance
             return False
         if distance < self._best - self.epsilon:
-            self._t0, self._best = t, distance
+            self._t0, self._s0, self._best = t, s, distance
             return False
+        if travelled is not None and self.window_m is not None and \
+                s - self._s0 >= self.window_m:
+            return True
         return t - self._t0 >= self.window_s
 
 
@@ -214,7 +232,8 @@ class VirtualGoalManager:
     plane) to clearances so that corners inside a known obstacle are never chosen.
     """
 
-    def __init__(self, params: ApfParams, window_s: Optional[float] = None):
+    def __init__(self, params: ApfParams, window_s: Optional[float] = None,
+                 use_distance: bool = True):
         self.p = params
         self._window_override = window_s
         self.goal: Optional[np.ndarray] = None
@@ -223,7 +242,7 @@ class VirtualGoalManager:
         self.escapes = 0
         self._monitor = ProgressMonitor(
             params.progress_window_s if window_s is None else window_s,
-            params.progress_epsilon)
+            params.progress_epsilon, params.progress_distance if use_distance else None)
 
     def set_goal(self, goal: np.ndarray) -> None:
         """Set a new real goal: forget virtual goals and history."""
@@ -242,6 +261,8 @@ class VirtualGoalManager:
         self.p = params
         if self._window_override is None:
             self._monitor.window_s = params.progress_window_s
+        if self._monitor.window_m is not None:
+            self._monitor.window_m = params.progress_distance
         self._monitor.epsilon = params.progress_epsilon
 
     @property
@@ -254,13 +275,14 @@ class VirtualGoalManager:
         return _flatten(self.target, q, planar)
 
     def decide(self, q: np.ndarray, t: float, forces: FieldForces, clearance_of=None,
-               planar: bool = False) -> TargetDecision:
+               planar: bool = False, travelled: Optional[float] = None) -> TargetDecision:
         """
         Update the target from the position, time and the forces toward the target.
 
         :param q: (3,) robot position.
         :param t: time, s (iterations * dt for the point-robot methods).
         :param planar: plan in the horizontal plane through ``q`` (land).
+        :param travelled: cumulative path length, m (enables the travel window).
         :return: the decision, with ``target`` in the planning frame.
         """
         p = self.p
@@ -279,7 +301,7 @@ class VirtualGoalManager:
 
         f_att = float(np.linalg.norm(forces.attraction))
         vanished = float(np.linalg.norm(forces.total)) < p.counteraction_force_ratio * f_att
-        stalled = self._monitor.stalled(dist_t, t)
+        stalled = self._monitor.stalled(dist_t, t, travelled)
         if not (vanished or stalled):
             return TargetDecision(target, self.virtual_goal is not None, False, False)
 

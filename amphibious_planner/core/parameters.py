@@ -95,9 +95,12 @@ APF_SPECS: Tuple[ParamSpec, ...] = (
        'Iteration budget of the point-robot APF methods (paper Table 2).'),
     _f('apf.counteraction_force_ratio', 0.05, 0.0, 1.0,
        'Counteraction when |F| < ratio * |F_att| (resultant force vanishes).'),
-    _f('apf.progress_window_s', 20.0, 0.1, 600.0,
+    _f('apf.progress_window_s', 60.0, 0.1, 3600.0,
        'Hybrid planner: counteraction when the distance to the current goal has not '
-       'improved by progress_epsilon within this time (oscillation), s.'),
+       'improved by progress_epsilon within this time (a robot that stopped), s.'),
+    _f('apf.progress_distance', 3.0, 0.05, 100.0,
+       'Hybrid planner: counteraction when the distance to the current goal has not '
+       'improved by progress_epsilon over this much travel (oscillation, circling), m.'),
     _i('apf.stall_iterations', 20, 1, 100000,
        'Point-robot APF methods: the same test over this many iterations.'),
     _f('apf.progress_epsilon', 0.05, 0.0, 10.0,

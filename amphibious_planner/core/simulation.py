@@ -147,7 +147,7 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
     dt = cfg.control_period
     # Iterations are the point methods' clock: one iteration = one control period.
     window_s = p.stall_iterations * dt
-    vgm = VirtualGoalManager(p, window_s=window_s)
+    vgm = VirtualGoalManager(p, window_s=window_s, use_distance=False)
     vgm.set_goal(goal)
     monitor = ProgressMonitor(window_s, p.progress_epsilon)
     path = [q.copy()]
