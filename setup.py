@@ -79,6 +79,7 @@ setup(
             'bringup = amphibious_planner.tools.bringup:main',
             'simulate = amphibious_planner.tools.simulate:main',
             'paper = amphibious_planner.tools.paper:main',
+            'bench = amphibious_planner.tools.bench:main',
         ],
     },
 )

@@ -67,6 +67,8 @@
       grid_resolution_3d: 0.05
       # Extra clearance, m, below which a rollout point counts as a collision; it must cover the obstacle sampling and voxel error (about voxel_size). [0 .. 2]
       safety_margin: 0.05
+      # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower.
+      exact_clearance: false
     # Control loop rate, Hz. [0.5 .. 200]
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

@@ -62,8 +62,12 @@ def test_voxel_reduce_keeps_one_point_per_voxel_at_the_mean():
 def test_crop_and_nonfinite_points():
     pts = np.vstack([wall(0.05), [[np.nan, 0, 0], [np.inf, 1, 1], [50.0, 0.0, 0.0]]])
     obs = ObstacleSet(pts, 0.05, 0.15, center=np.zeros(3), crop_radius=3.0)
-    assert obs.raw_count == len(pts) - 2
+    assert obs.raw_count == len(pts)
     assert np.all(np.isfinite(obs.points)) and np.all(np.linalg.norm(obs.points, axis=1) <= 3)
+    assert len(ObstacleSet(pts, 0.05, 0.15)) == len(ObstacleSet(pts[:-3], 0.05, 0.15)) + 1
+    land = ObstacleSet(np.array([[1.0, 0, 0.4], [1.0, 0, 0.9], [np.nan, 0, 0]]), 0.05, 0.15,
+                       center=np.array([0, 0, 0.2]), crop_radius=2.0, plane_band=0.5)
+    np.testing.assert_allclose(land.points, [[1.0, 0.0, 0.2]])   # band 0.5, on the plane
     empty = ObstacleSet(np.zeros((0, 3)))
     assert len(empty) == 0 and np.isinf(empty.distance(np.zeros((2, 3)))).all()
     assert empty.nearest_per_obstacle(np.zeros(3), 1.0).shape == (0, 3)

@@ -36,7 +36,7 @@ class RolloutClearance:
 
 def rollout_clearance(positions: np.ndarray, obstacles: ObstacleSet, radius: float,
                       resolution: float, margin: float, cap: float,
-                      planar: bool) -> RolloutClearance:
+                      planar: bool, exact: bool = False) -> RolloutClearance:
     """
     Clearance and collision flags of every rollout point.
 
@@ -47,11 +47,16 @@ def rollout_clearance(positions: np.ndarray, obstacles: ObstacleSet, radius: flo
     :param margin: safety margin, metres: clearance < margin is a collision.
     :param cap: clearances above this are reported as ``cap``, metres.
     :param planar: True on land (z is constant, 2-D cells).
+    :param exact: ask every point exactly (slower; the benchmark's reference check).
     """
     k, t, _ = positions.shape
     if obstacles.tree is None:
         return RolloutClearance(np.full((k, t), cap), np.zeros((k, t), dtype=bool))
     flat = positions.reshape(-1, 3)
+    if exact:
+        dist = obstacles.distance(flat, upper_bound=cap + radius)
+        clearance = np.minimum(dist - radius, cap)
+        return RolloutClearance(clearance.reshape(k, t), (clearance < margin).reshape(k, t))
     dims_used = 2 if planar else 3
     lo = flat.min(axis=0)
     cells = np.floor((flat - lo) / resolution).astype(np.int64)

@@ -49,6 +49,7 @@ class DwaParams:
     grid_resolution_2d: float = 0.025
     grid_resolution_3d: float = 0.05
     safety_margin: float = 0.05
+    exact_clearance: bool = False
 
 
 @dataclass(frozen=True)
@@ -329,7 +330,7 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     escape = here < params.safety_margin
     margin = here - 1e-3 if escape else params.safety_margin
     rc = rollout_clearance(positions, obstacles, radius, res, margin,
-                           params.clearance_cap, planar)
+                           params.clearance_cap, planar, params.exact_clearance)
     free = free_distance(rc.collision, commands, params.rollout_dt)
     admissible = braking_admissible(commands, free, limits)
     if escape:

@@ -27,7 +27,7 @@ import numpy as np
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
-from .obstacles import flatten_to_plane, ObstacleSet
+from .obstacles import ObstacleSet
 from .potentials import FieldForces
 
 # Status words (also published on planner/status).
@@ -148,10 +148,10 @@ class HybridPlanner:
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()
         if planar:
-            cloud = flatten_to_plane(cloud, q[2], cfg.land_height_band)
             goal[2] = q[2]
         obstacles = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                                center=q, crop_radius=cfg.crop_radius(limits))
+                                center=q, crop_radius=cfg.crop_radius(limits),
+                                plane_band=cfg.land_height_band if planar else None)
 
         status = TRACKING
         forces = None

@@ -85,6 +85,28 @@ def group_obstacles(points: np.ndarray, cell: float) -> np.ndarray:
     return cell_labels[inverse].astype(np.int64)
 
 
+def _crop(pts: np.ndarray, c: np.ndarray, radius: float,
+          plane_band: Optional[float]) -> np.ndarray:
+    """
+    Keep the points within ``radius`` of ``c``.
+
+    With ``plane_band``: within ``radius`` horizontally and ``plane_band`` in height, moved
+    onto c's height.  A box test on each axis first keeps the exact test on a small subset;
+    NaN and inf fail every comparison, so they are dropped on the way.
+    """
+    keep = np.abs(pts[:, 0] - c[0]) <= radius
+    keep &= np.abs(pts[:, 1] - c[1]) <= radius
+    keep &= np.abs(pts[:, 2] - c[2]) <= (radius if plane_band is None else plane_band)
+    sub = pts[keep]
+    d = sub - c[None, :]
+    if plane_band is not None:
+        d[:, 2] = 0.0
+    sub = sub[np.einsum('ij,ij->i', d, d) <= radius * radius]
+    if plane_band is not None:
+        sub[:, 2] = c[2]
+    return sub
+
+
 def flatten_to_plane(points: np.ndarray, z: float, band: float) -> np.ndarray:
     """
     Land view of a cloud: points within ``band`` of height ``z``, moved onto that height.
@@ -107,18 +129,20 @@ class ObstacleSet:
     :param voxel_size: voxel edge, metres.
     :param merge_distance: obstacle grouping cell, metres.
     :param center: with ``crop_radius``, keep only points within that radius of it.
+    :param plane_band: land view: keep points within this height of ``center`` (and within
+        ``crop_radius`` horizontally) and move them onto its height.
     """
 
     def __init__(self, points: np.ndarray, voxel_size: float = 0.05,
                  merge_distance: float = 0.3, center: Optional[np.ndarray] = None,
-                 crop_radius: Optional[float] = None):
+                 crop_radius: Optional[float] = None, plane_band: Optional[float] = None):
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        pts = pts[np.isfinite(pts).all(axis=1)]
         self.raw_count = len(pts)
         self.voxel_size = float(voxel_size)
         if center is not None and crop_radius is not None and len(pts):
-            d = pts - np.asarray(center, float)[None, :]
-            pts = pts[np.einsum('ij,ij->i', d, d) <= crop_radius * crop_radius]
+            pts = _crop(pts, np.asarray(center, float), float(crop_radius), plane_band)
+        else:
+            pts = pts[np.isfinite(pts).all(axis=1)]
         self.points, self.counts = voxel_reduce(pts, voxel_size)
         self.labels = group_obstacles(self.points, merge_distance)
         self.obstacle_count = int(self.labels.max()) + 1 if len(self.labels) else 0

@@ -138,6 +138,9 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
     _f('dwa.safety_margin', 0.05, 0.0, 2.0,
        'Extra clearance, m, below which a rollout point counts as a collision; it must '
        'cover the obstacle sampling and voxel error (about voxel_size).'),
+    ParamSpec('dwa.exact_clearance', False,
+              'Score with exact clearances of every rollout point instead of cell-accurate '
+              'ones (collision decisions are exact either way); slower.', 'bool'),
 )
 
 PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + (

@@ -30,7 +30,7 @@ from .fish_model import FishModel, FishParams
 from .hybrid import GOAL_REACHED, HybridPlanner, PlannerConfig, UNREACHABLE
 from .improved_field import improved_forces, ProgressMonitor, VirtualGoalManager
 from .medium_detector import MediumDetector, UNKNOWN
-from .obstacles import flatten_to_plane, ObstacleSet
+from .obstacles import ObstacleSet
 from .perception import SimulatedSensor
 from .potentials import traditional_forces
 from .world import World
@@ -171,13 +171,10 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
             break
         # On land the point moves in the horizontal plane, as the hybrid planner does.
         on_land = planar or world.medium_at(q[None])[0] == 'land'
-        cloud = sensor.sense(q)
-        goal_p = goal
-        if on_land:
-            cloud = flatten_to_plane(cloud, q[2], cfg.land_height_band)
-            goal_p = np.array([goal[0], goal[1], q[2]]) if planar else goal
-        obstacles = ObstacleSet(cloud, cfg.voxel_size, p.obstacle_merge_distance,
-                                center=q, crop_radius=crop)
+        goal_p = np.array([goal[0], goal[1], q[2]]) if planar else goal
+        obstacles = ObstacleSet(sensor.sense(q), cfg.voxel_size, p.obstacle_merge_distance,
+                                center=q, crop_radius=crop,
+                                plane_band=cfg.land_height_band if on_land else None)
         nearest = obstacles.nearest_per_obstacle(q, p.rho0 + r)
         if method == 'traditional_apf':
             forces = traditional_forces(q, goal_p, nearest, p.k_att, p.k_rep, p.rho0, r)
