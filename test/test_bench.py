@@ -32,6 +32,36 @@ def test_bench_step_quick_json_shape_and_files(tmp_path):
 
 
 def test_bench_rejects_bad_arguments():
-    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality'],
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'speed'],
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "invalid choice: 'quality'" in out.stderr
+    assert out.returncode == 2 and "invalid choice: 'speed'" in out.stderr
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'step',
+                          '--reps', '0'], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and '--reps must be >= 1' in out.stderr
+
+
+def test_bench_quality_json_shape_and_files(tmp_path):
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
+                          '--json', '--out', str(tmp_path), '--families',
+                          'goal_beside_obstacle,u_trap', '--per-family', '1', '--barn', '1',
+                          '--steps', '1500'], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert doc['runs'] == 3 * 4
+    keys = {'family', 'method', 'worlds', 'success_rate', 'collision_rate',
+            'path_ratio_median', 'path_ratio_p90', 'time_to_goal_median_s',
+            'min_clearance_m', 'virtual_goals_mean'}
+    groups = {(s['family'], s['method']) for s in doc['summary']}
+    for fam in ('goal_beside_obstacle', 'u_trap', 'barn', 'all_families'):
+        for m in ('traditional_apf', 'improved_apf', 'dwa', 'hybrid'):
+            assert (fam, m) in groups
+    for s in doc['summary']:
+        assert keys <= set(s) and 0.0 <= s['success_rate'] <= 1.0
+    with open(tmp_path / 'quality_runs.csv') as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 12 and all(float(r['shortest_m']) > 0 for r in rows)
+    for png in ('quality_success.png', 'quality_path_ratio.png'):
+        assert (tmp_path / png).stat().st_size > 10_000
+    bad = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
+                          '--families', 'volcano'], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and 'unknown families' in bad.stderr

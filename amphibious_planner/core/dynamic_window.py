@@ -343,6 +343,10 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     scores = (params.heading_weight * normalise(heading, admissible)
               + params.distance_weight * normalise(dist, admissible)
               + params.velocity_weight * normalise(vel, admissible))
+    if escape:
+        # Get out first: an unmodelled disturbance (current, buoyancy, a lagging robot)
+        # smaller than the robot's authority cannot then hold it inside the margin.
+        scores = rc.clearance[:, -1] + 1e-3 * scores
     scores = np.where(admissible, scores, -np.inf)
 
     if admissible.any():

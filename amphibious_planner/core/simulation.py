@@ -50,6 +50,7 @@ class SimulationSettings:
     seed: int = 0
     transition_steps: Optional[int] = None   # override dynamics.transition_steps
     record_windows: bool = False
+    stuck_time_s: Optional[float] = None     # end as 'stuck' after this long without progress
 
 
 @dataclass
@@ -252,6 +253,8 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
     status = 'timeout'
     length = 0.0
     t_start = time.perf_counter()
+    best_goal = math.inf
+    best_t = 0.0
     k = 0
     for k in range(max_steps):
         t = k * dt
@@ -294,6 +297,12 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
         positions.append(state.position.copy())
         if world.clearance(state.position[None])[0] < 0.0:
             collided, status = True, 'collided'
+            break
+        d_goal = float(np.linalg.norm(world.goal - state.position))
+        if d_goal < best_goal - 0.05:
+            best_goal, best_t = d_goal, t
+        elif settings.stuck_time_s is not None and t - best_t > settings.stuck_time_s:
+            status = 'stuck'
             break
     wall = time.perf_counter() - t_start
     pos = np.array(positions)

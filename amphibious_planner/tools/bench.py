@@ -46,11 +46,21 @@ REFERENCE_BUDGET = 1.5e8        # K x T x M distance evaluations per reference s
 def build_parser() -> ArgumentParser:
     """Build the command-line interface."""
     p = ArgumentParser(prog='bench', description='Planner benchmarks.')
-    p.add_argument('suite', choices=['step'], help='which suite to run')
+    p.add_argument('suite', choices=['step', 'quality'], help='which suite to run')
     p.add_argument('--quick', action='store_true', help='a preset that ends within a minute')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--out', default='bench_out', help='folder for CSV and PNG output')
-    p.add_argument('--reps', type=int, default=None, help='timed calls per configuration')
+    p.add_argument('--reps', type=int, default=None, help='step: timed calls per configuration')
+    p.add_argument('--per-family', type=int, default=None,
+                   help='quality: worlds per family (default 50, --quick 1)')
+    p.add_argument('--barn', type=int, default=None,
+                   help='quality: BARN worlds (default all 250, --quick 1)')
+    p.add_argument('--steps', type=int, default=None,
+                   help='quality: step budget per run, 0.1 s each (default 3000)')
+    p.add_argument('--families', default=None,
+                   help='quality: comma-separated families (default: all; --quick: four)')
+    p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
+                   help='quality: worker processes (default: one per core)')
     return p
 
 
@@ -256,6 +266,57 @@ def write_outputs(result: Dict, out: str) -> List[str]:
     return [csv_path, png]
 
 
+def quality(args) -> Dict:
+    """Run the quality suite and write its CSV, JSON-ready summary and plots."""
+    from .bench_quality import BARN_TIME_LIMIT_S, plot_quality, run_quality, summarise
+    from .bench_worlds import FAMILIES
+    quick_families = ('obstacle_on_line', 'u_trap', 'cluttered_forest', 'shore_crossing')
+    families = tuple(args.families.split(',')) if args.families else \
+        (quick_families if args.quick else FAMILIES)
+    unknown = sorted(set(families) - set(FAMILIES))
+    if unknown:
+        fail('bench', UsageError(f'unknown families {unknown} (choose from '
+                                 f'{", ".join(FAMILIES)})'))
+    per = args.per_family if args.per_family is not None else (1 if args.quick else 50)
+    barn = args.barn if args.barn is not None else (1 if args.quick else 250)
+    steps = args.steps or 3000
+    for name, v in (('--per-family', per), ('--barn', barn), ('--steps', steps),
+                    ('--workers', args.workers)):
+        if v < (1 if name in ('--steps', '--workers') else 0):
+            fail('bench', UsageError(f'{name} must be positive'))
+    runs = run_quality(per, barn, steps, args.workers, families,
+                       progress=None if args.json else
+                       lambda i, n, w: _progress(i, n, w, False))
+    summary = summarise(runs)
+    os.makedirs(args.out, exist_ok=True)
+    csv_path = os.path.join(args.out, 'quality_runs.csv')
+    with open(csv_path, 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(runs[0].keys()))
+        w.writeheader()
+        w.writerows(runs)
+    files = [csv_path] + plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4)
+
+    def pick(family, method, key):
+        return next((s[key] for s in summary if s['family'] == family and
+                     s['method'] == method), None)
+    fams = [s['family'] for s in summary if s['method'] == 'hybrid'
+            and s['family'] not in ('all_families', 'barn')]
+    figs = {'hybrid_success_all': pick('all_families', 'hybrid', 'success_rate'),
+            'hybrid_collisions_all': pick('all_families', 'hybrid', 'collision_rate'),
+            'hybrid_worst_family': min(((pick(f, 'hybrid', 'success_rate'), f) for f in fams),
+                                       default=None),
+            'hybrid_barn_success': pick('barn', 'hybrid', 'success_rate'),
+            'hybrid_barn_collisions': pick('barn', 'hybrid', 'collision_rate'),
+            'hybrid_path_ratio_median': pick('all_families', 'hybrid', 'path_ratio_median'),
+            'traditional_apf_success_u_trap': pick('u_trap', 'traditional_apf',
+                                                   'success_rate'),
+            'barn_time_limit_scaled_s': round(BARN_TIME_LIMIT_S, 1),
+            'step_budget_s': steps * 0.1}
+    return {'summary': summary, 'runs': len(runs), 'figures': figs, 'files': files,
+            'per_family': per, 'barn_worlds': barn, 'steps': steps,
+            'families': list(families)}
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of the ``bench`` executable."""
     args = build_parser().parse_args(argv)
@@ -265,8 +326,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     except UsageError as e:
         fail('bench', e)
     t0 = time.perf_counter()
-    result = run_step(args.quick, args.reps, args.json)
-    result['files'] = write_outputs(result, args.out)
+    if args.suite == 'quality':
+        result = quality(args)
+    else:
+        result = run_step(args.quick, args.reps, args.json)
+        result['files'] = write_outputs(result, args.out)
     result['machine'] = {'python': platform.python_version(), 'numpy': np.__version__,
                          'cpu': platform.processor() or platform.machine(),
                          'cores': os.cpu_count()}
@@ -275,6 +339,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     result['quick'] = args.quick
     if args.json:
         print(json.dumps(result))
+    elif args.suite == 'quality':
+        for s in result['summary']:
+            print(f'{s["family"]:22s} {s["method"]:16s} n={s["worlds"]:3d} success '
+                  f'{s["success_rate"]:.2f} collisions {s["collision_rate"]:.2f} path ratio '
+                  f'{s["path_ratio_median"]} (p90 {s["path_ratio_p90"]}) time '
+                  f'{s["time_to_goal_median_s"]} s  min clearance {s["min_clearance_m"]}  '
+                  f'virtual goals {s["virtual_goals_mean"]}')
+        print('figures:', result['figures'])
+        print('written:', ', '.join(result['files']))
     else:
         for r in result['step']:
             print(f'{r["medium"]:5s} {r["points"]:>7d} pts {r["rollouts"]:>5d} rollouts: '

@@ -44,7 +44,7 @@ def reference_plan(state: RobotState, limits: DynamicLimits, points: np.ndarray,
     escape = here < params.safety_margin
     margin = here - 1e-3 if escape else params.safety_margin
     v_ref = reference_speed(state, target, limits, planar)
-    heading, dist, vel, admissible = [], [], [], []
+    heading, dist, vel, admissible, end_clearance = [], [], [], [], []
     for v_c, w_c, vz_c in cands:
         x, y, z = (float(c) for c in state.position)
         yaw = state.yaw
@@ -78,6 +78,7 @@ def reference_plan(state: RobotState, limits: DynamicLimits, points: np.ndarray,
             moved = float(np.linalg.norm(traj[-1] - state.position))
             ok = ok and (clearance[-1] > here + 1e-3 or moved < 1e-3)
         admissible.append(ok)
+        end_clearance.append(float(clearance[-1]))
         # heading
         end = traj[-1]
         to_t = target - end
@@ -108,6 +109,8 @@ def reference_plan(state: RobotState, limits: DynamicLimits, points: np.ndarray,
         return term / total if total > 1e-12 else np.zeros_like(term)
     scores = (params.heading_weight * norm(heading) + params.distance_weight * norm(dist)
               + params.velocity_weight * norm(vel))
+    if escape:
+        scores = np.array(end_clearance) + 1e-3 * scores
     scores = np.where(admissible, scores, -np.inf)
     if not admissible.any():
         return None, -1, scores

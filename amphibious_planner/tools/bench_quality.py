@@ -1,0 +1,180 @@
+"""
+``bench quality``: success, collisions and path quality of the four methods.
+
+Every world (seeded families of :mod:`bench_worlds`, and BARN) is run with each method of
+``simulate`` under the same step budget; the path ratio divides the path length by the
+grid shortest path of :mod:`shortest_path`.  Runs go to a process pool (one per core).
+"""
+
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+import math
+import os
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .bench_worlds import barn_path, barn_worlds, FAMILIES, generate
+from .shortest_path import shortest_path_length
+from ..core.config import load_section
+from ..core.simulation import METHODS, simulate, SimulationSettings
+from ..resources import config_path
+
+#: A run that has not come 5 cm closer to the goal for this long (simulated) ends 'stuck'.
+STUCK_S = 120.0
+#: BARN's 100 s limit is for a 2 m/s Jackal; the fish crawls at 0.13 m/s on land.
+BARN_TIME_LIMIT_S = 100.0 * 2.0 / 0.13
+
+
+@dataclass
+class Run:
+    """One world x method."""
+
+    suite: str
+    family: str
+    world: str
+    method: str
+    reached: bool
+    collided: bool
+    status: str
+    path_length_m: float
+    shortest_m: float
+    path_ratio: Optional[float]
+    time_to_goal_s: Optional[float]
+    min_clearance_m: float
+    virtual_goals: int
+
+
+def _configs():
+    return (load_section(config_path('planner.yaml'), 'planner'),
+            load_section(config_path('dynamics.yaml'), 'dynamics_server'),
+            load_section(config_path('environment_detector.yaml'), 'environment_detector'))
+
+
+def _run_world(job: Tuple) -> List[Dict]:
+    suite, family, key, steps = job
+    if suite == 'barn':
+        world = barn_worlds(barn_path(), limit=None, only=key)[0]
+    else:
+        world = generate(family, key)
+    planner, dynamics, detector = _configs()
+    planner = dict(planner)
+    planner['apf.max_iterations'] = steps          # the same step budget for every method
+    shortest = shortest_path_length(world)
+    out = []
+    for method in METHODS:
+        res = simulate(world, method, planner, dynamics, detector,
+                       SimulationSettings(max_time_s=steps * 0.1, stuck_time_s=STUCK_S))
+        ok = res.reached and not res.collided
+        ratio = res.path_length_m / shortest if ok and math.isfinite(shortest) and \
+            shortest > 0 else None
+        out.append(asdict(Run(suite, family, world.name, method, bool(ok), res.collided,
+                              res.status, round(res.path_length_m, 4), round(shortest, 4),
+                              None if ratio is None else round(ratio, 4),
+                              round(res.sim_time_s, 2) if ok else None,
+                              round(res.min_clearance_m, 4), res.virtual_goals)))
+    return out
+
+
+def jobs(per_family: int, barn: int, steps: int, families=FAMILIES,
+         seed: int = 0) -> List[Tuple]:
+    """Return the list of (suite, family, world key, step budget) to run."""
+    out = [('family', f, seed * 1000 + i, steps) for f in families for i in range(per_family)]
+    if barn:
+        path = barn_path()
+        if os.path.exists(path):
+            ids = [int(i) for i in np.load(path)['world_ids']]
+            out += [('barn', 'barn', i, steps) for i in ids[:barn]]
+    return out
+
+
+def run_quality(per_family: int, barn: int, steps: int, workers: int,
+                families=FAMILIES, progress=None) -> List[Dict]:
+    """Run every job on a pool; return the flat list of runs."""
+    todo = jobs(per_family, barn, steps, families)
+    runs: List[Dict] = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for i, rows in enumerate(pool.map(_run_world, todo, chunksize=1)):
+            runs.extend(rows)
+            if progress:
+                progress(i + 1, len(todo), rows[0]['world'])
+    return runs
+
+
+def summarise(runs: List[Dict]) -> List[Dict]:
+    """Per family (and 'all', and 'barn') x method: rates, ratios, times, clearances."""
+    groups: Dict[Tuple[str, str], List[Dict]] = {}
+    for r in runs:
+        groups.setdefault((r['family'], r['method']), []).append(r)
+        if r['suite'] == 'family':
+            groups.setdefault(('all_families', r['method']), []).append(r)
+    out = []
+    for (family, method), rs in sorted(groups.items()):
+        ratios = [r['path_ratio'] for r in rs if r['path_ratio'] is not None]
+        times = [r['time_to_goal_s'] for r in rs if r['time_to_goal_s'] is not None]
+        out.append({'family': family, 'method': method, 'worlds': len(rs),
+                    'success_rate': round(sum(r['reached'] for r in rs) / len(rs), 4),
+                    'collision_rate': round(sum(r['collided'] for r in rs) / len(rs), 4),
+                    'path_ratio_median': round(float(np.median(ratios)), 4) if ratios else None,
+                    'path_ratio_p90': round(float(np.percentile(ratios, 90)), 4)
+                    if ratios else None,
+                    'time_to_goal_median_s': round(float(np.median(times)), 2) if times
+                    else None,
+                    'min_clearance_m': round(min(r['min_clearance_m'] for r in rs), 4),
+                    'virtual_goals_mean': round(float(np.mean([r['virtual_goals']
+                                                                for r in rs])), 2)})
+    return out
+
+
+def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int = 4) -> List[str]:
+    """Success bars, path-ratio boxes and a gallery of failed hybrid runs."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    files = []
+    fams = sorted({s['family'] for s in summary})
+    fig, ax = plt.subplots(figsize=(12, 4.5))
+    width = 0.8 / len(METHODS)
+    for j, m in enumerate(METHODS):
+        vals = [next((s['success_rate'] for s in summary
+                      if s['family'] == f and s['method'] == m), 0.0) for f in fams]
+        ax.bar(np.arange(len(fams)) + j * width, vals, width, label=m)
+    ax.set_xticks(np.arange(len(fams)) + 0.4 - width / 2)
+    ax.set_xticklabels(fams, rotation=25, ha='right', fontsize=8)
+    ax.set_ylabel('success rate')
+    ax.set_ylim(0, 1.05)
+    ax.legend(fontsize=8, ncol=4)
+    ax.set_title('bench quality: success by family and method')
+    fig.tight_layout()
+    files.append(os.path.join(out, 'quality_success.png'))
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    data = [[r['path_ratio'] for r in runs if r['method'] == m and r['path_ratio']]
+            for m in METHODS]
+    ax.boxplot([d if d else [np.nan] for d in data])
+    ax.set_xticks(np.arange(1, len(METHODS) + 1))
+    ax.set_xticklabels(list(METHODS))
+    ax.set_ylabel('path length / shortest path')
+    ax.set_title('path ratio of successful runs')
+    fig.tight_layout()
+    files.append(os.path.join(out, 'quality_path_ratio.png'))
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    from .plotting import plot_run
+    failed = [r for r in runs if r['method'] == 'hybrid' and not r['reached']][:gallery]
+    planner, dynamics, detector = _configs()
+    for r in failed:
+        world = (barn_worlds(barn_path(), only=int(r['world'].split('_')[1]))[0]
+                 if r['suite'] == 'barn' else
+                 generate(r['family'], int(r['world'].rsplit('_', 1)[1])))
+        res = simulate(world, 'hybrid', planner, dynamics, detector,
+                       SimulationSettings(max_time_s=300.0))
+        files.append(os.path.join(out, f'failed_{r["world"]}.png'))
+        plot_run(world, res, files[-1])
+    return files
+
+
+__all__ = ['run_quality', 'summarise', 'plot_quality', 'jobs', 'BARN_TIME_LIMIT_S']

@@ -1,0 +1,175 @@
+"""
+Benchmark worlds: seeded families that break the classic methods, and the BARN set.
+
+Families (``generate(family, seed)``): goal beside an obstacle, obstacle on the start-goal
+line, symmetric pair, U-shaped trap, narrow gap, cluttered forest (2-D land), underwater
+forest (3-D) and shore crossing (land start, water goal, obstacles on both sides).  Every
+world is validated by the same loader as a world file.  BARN worlds are read from
+``../shared/benchmarks/barn/barn_train.npz`` (never copied into the repository).
+"""
+
+import math
+import os
+from typing import Dict, List, Optional
+
+import numpy as np
+import yaml
+
+from ..core.world import parse_world, World, WorldError
+
+FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
+            'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing')
+ROBOT_RADIUS = 0.3
+WATER = [[6.0, -30.0], [60.0, -30.0], [60.0, 30.0], [6.0, 30.0]]
+
+
+def _wall(a, b, z=0.0, step=0.05) -> List[List[float]]:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = max(2, int(math.ceil(np.linalg.norm(b - a) / step)) + 1)
+    return [[float(x), float(y), z] for x, y in np.linspace(a, b, n)]
+
+
+def _doc(family: str, seed: int, rng: np.random.Generator) -> Dict:
+    length = float(rng.uniform(7.0, 10.0))
+    heading = float(rng.uniform(-0.6, 0.6))
+    u = np.array([math.cos(heading), math.sin(heading)])
+    n = np.array([-u[1], u[0]])
+    start = np.zeros(2)
+    goal = start + length * u
+    obstacles: List[Dict] = []
+    z_goal = 0.0
+    water = None
+
+    def cyl(p, r):
+        obstacles.append({'type': 'cylinder', 'center': [float(p[0]), float(p[1])],
+                          'radius': float(r)})
+
+    if family == 'goal_beside_obstacle':
+        r = float(rng.uniform(0.15, 0.4))
+        side = float(rng.uniform(-1.2, 1.2))
+        d = ROBOT_RADIUS + r + float(rng.uniform(0.05, 0.25))
+        cyl(goal + d * (math.cos(side) * u + math.sin(side) * n), r)
+        for _ in range(3):
+            cyl(start + rng.uniform(0.3, 0.7) * length * u + rng.uniform(-2, 2) * n,
+                rng.uniform(0.2, 0.4))
+    elif family == 'obstacle_on_line':
+        cyl(start + rng.uniform(0.35, 0.65) * length * u, rng.uniform(0.3, 0.8))
+    elif family == 'symmetric_pair':
+        mid = start + rng.uniform(0.35, 0.6) * length * u
+        r = float(rng.uniform(0.25, 0.45))
+        gap = float(rng.uniform(0.2, 0.5))            # narrower than the robot: a trap
+        for s in (-1, 1):
+            cyl(mid + s * (gap / 2 + r) * n, r)
+    elif family == 'u_trap':
+        mid = start + rng.uniform(0.45, 0.6) * length * u
+        w, depth = float(rng.uniform(1.2, 2.2)), float(rng.uniform(0.8, 1.5))
+        pts = (_wall(mid - w * n, mid + w * n)
+               + _wall(mid - w * n, mid - w * n - depth * u)
+               + _wall(mid + w * n, mid + w * n - depth * u))
+        obstacles.append({'type': 'points', 'points': pts})
+    elif family == 'narrow_gap':
+        mid = start + rng.uniform(0.4, 0.6) * length * u
+        gap = 2 * ROBOT_RADIUS + float(rng.uniform(0.2, 0.45))
+        off = float(rng.uniform(-0.5, 0.5))
+        obstacles.append({'type': 'points', 'points':
+                          _wall(mid + (off + gap / 2) * n, mid + (off + 3.0) * n)
+                          + _wall(mid + (off - gap / 2) * n, mid + (off - 3.0) * n)})
+    elif family == 'cluttered_forest':
+        for _ in range(int(rng.integers(15, 30))):
+            cyl(start + rng.uniform(0.1, 0.9) * length * u + rng.uniform(-2.5, 2.5) * n,
+                rng.uniform(0.1, 0.3))
+    elif family == 'underwater_forest':
+        water = [[-5.0, -30.0], [60.0, -30.0], [60.0, 30.0], [-5.0, 30.0]]
+        z0 = -float(rng.uniform(1.0, 2.0))
+        z_goal = -float(rng.uniform(1.0, 2.0))
+        obstacles_3d = []
+        for _ in range(int(rng.integers(12, 24))):
+            p = start + rng.uniform(0.1, 0.9) * length * u + rng.uniform(-2.0, 2.0) * n
+            obstacles_3d.append({'type': 'sphere', 'center': [float(p[0]), float(p[1]),
+                                                              float(rng.uniform(-2.6, -0.4))],
+                                 'radius': float(rng.uniform(0.2, 0.5))})
+        obstacles = obstacles_3d
+        return {'name': f'{family}_{seed}',
+                'start': {'position': [0.0, 0.0, z0], 'yaw': float(rng.uniform(-3, 3))},
+                'goal': {'position': [float(goal[0]), float(goal[1]), z_goal],
+                         'tolerance': 0.25},
+                'robot': {'radius': ROBOT_RADIUS}, 'obstacles': obstacles,
+                'water': {'polygon': water, 'depth': 3.0, 'shore_slope': 0.5}}
+    elif family == 'shore_crossing':
+        heading = float(rng.uniform(-0.3, 0.3))
+        goal = np.array([float(rng.uniform(10.0, 13.0)), 10.0 * math.tan(heading)])
+        z_goal = -float(rng.uniform(0.6, 2.0))
+        water = WATER
+        for _ in range(int(rng.integers(3, 6))):
+            cyl([rng.uniform(1.5, 5.2), rng.uniform(-2, 2) + 0.5 * goal[1]],
+                rng.uniform(0.15, 0.4))
+        for _ in range(int(rng.integers(3, 6))):
+            obstacles.append({'type': 'sphere', 'center': [
+                float(rng.uniform(7.5, goal[0] - 0.8)),
+                float(rng.uniform(-2, 2) + 0.8 * goal[1]), float(rng.uniform(-2.2, -0.4))],
+                'radius': float(rng.uniform(0.25, 0.5))})
+    else:
+        raise ValueError(f'unknown family {family!r}')
+    doc = {'name': f'{family}_{seed}',
+           'start': {'position': [0.0, 0.0, 0.0], 'yaw': float(heading +
+                                                                rng.uniform(-0.5, 0.5))},
+           'goal': {'position': [float(goal[0]), float(goal[1]), z_goal], 'tolerance': 0.25},
+           'robot': {'radius': ROBOT_RADIUS}, 'obstacles': obstacles}
+    if water is not None:
+        doc['water'] = {'polygon': water, 'depth': 3.0, 'shore_slope': 0.5}
+    return doc
+
+
+def generate(family: str, seed: int) -> World:
+    """Return a valid world of ``family``; the seed picks it (retrying invalid draws)."""
+    for attempt in range(100):
+        rng = np.random.default_rng([seed, attempt, FAMILIES.index(family)])
+        doc = _doc(family, seed, rng)
+        try:
+            return parse_world(yaml.safe_dump(doc), source=f'{doc["name"]}.yaml')
+        except WorldError:
+            continue
+    raise RuntimeError(f'no valid {family} world for seed {seed}')
+
+
+def barn_path(default: Optional[str] = None) -> str:
+    """Locate ``barn_train.npz``: $AMPHIBIOUS_BARN, or ../shared next to the checkout."""
+    env = os.environ.get('AMPHIBIOUS_BARN')
+    if env:
+        return env
+    here = os.path.dirname(os.path.abspath(__file__))
+    for up in range(2, 6):
+        base = os.path.join(here, *(['..'] * up))
+        cand = os.path.join(base, 'shared', 'benchmarks', 'barn', 'barn_train.npz')
+        if os.path.exists(cand):
+            return os.path.normpath(cand)
+    return default or 'barn_train.npz'
+
+
+def barn_worlds(path: str, limit: Optional[int] = None,
+                only: Optional[int] = None) -> List[World]:
+    """The BARN worlds as land worlds (cylinders r = 0.075, start/goal of the challenge)."""
+    d = np.load(path)
+    ids = d['world_ids'][:limit] if limit else d['world_ids']
+    if only is not None:
+        ids = [only]
+    start = d['start']
+    goal = d['goal']
+    tol = float(d['goal_tolerance'])
+    r = float(d['cylinder_radius'])
+    out = []
+    for i in ids:
+        obs = d[f'obstacles_{int(i):03d}']
+        doc = {'name': f'barn_{int(i):03d}',
+               'start': {'position': [float(start[0]), float(start[1]), 0.0],
+                         'yaw': float(start[2])},
+               'goal': {'position': [float(goal[0]), float(goal[1]), 0.0], 'tolerance': tol},
+               'robot': {'radius': ROBOT_RADIUS},
+               'obstacles': [{'type': 'cylinder', 'center': [float(x), float(y)],
+                              'radius': r} for x, y in obs],
+               'bounds': {'min': [-6.0, -1.0, -0.5], 'max': [1.5, 15.5, 0.5]}}
+        try:
+            out.append(parse_world(yaml.safe_dump(doc), source=f'barn_{int(i):03d}'))
+        except WorldError:
+            continue            # a start or goal the fish (r = 0.3) cannot stand on
+    return out
