@@ -121,8 +121,8 @@ def summarise(runs: List[Dict]) -> List[Dict]:
                     'time_to_goal_median_s': round(float(np.median(times)), 2) if times
                     else None,
                     'min_clearance_m': round(min(r['min_clearance_m'] for r in rs), 4),
-                    'virtual_goals_mean': round(float(np.mean([r['virtual_goals']
-                                                                for r in rs])), 2)})
+                    'virtual_goals_mean': round(float(np.mean(
+                        [r['virtual_goals'] for r in rs])), 2)})
     return out
 
 

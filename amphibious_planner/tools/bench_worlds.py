@@ -110,9 +110,9 @@ def _doc(family: str, seed: int, rng: np.random.Generator) -> Dict:
                 'radius': float(rng.uniform(0.25, 0.5))})
     else:
         raise ValueError(f'unknown family {family!r}')
+    yaw = float(heading + rng.uniform(-0.5, 0.5))
     doc = {'name': f'{family}_{seed}',
-           'start': {'position': [0.0, 0.0, 0.0], 'yaw': float(heading +
-                                                                rng.uniform(-0.5, 0.5))},
+           'start': {'position': [0.0, 0.0, 0.0], 'yaw': yaw},
            'goal': {'position': [float(goal[0]), float(goal[1]), z_goal], 'tolerance': 0.25},
            'robot': {'radius': ROBOT_RADIUS}, 'obstacles': obstacles}
     if water is not None:
@@ -148,7 +148,7 @@ def barn_path(default: Optional[str] = None) -> str:
 
 def barn_worlds(path: str, limit: Optional[int] = None,
                 only: Optional[int] = None) -> List[World]:
-    """The BARN worlds as land worlds (cylinders r = 0.075, start/goal of the challenge)."""
+    """Load the BARN worlds as land worlds (cylinders r = 0.075, the challenge's start/goal)."""
     d = np.load(path)
     ids = d['world_ids'][:limit] if limit else d['world_ids']
     if only is not None:
