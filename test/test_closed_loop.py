@@ -86,7 +86,7 @@ class Recorder:
         self.limits.append((self.now(), dict(self.active)))
 
 
-def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=()):
+def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=(), rtf=RTF):
     procs = Processes(env)
     remap = ['-r', f'__ns:=/{ns}'] if ns else []
     files = {'fish_sim': ['dynamics.yaml'], 'environment_detector':
@@ -97,7 +97,7 @@ def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=()):
         for y in yamls:
             argv += ['--params-file', config_path(y)]
         if name == 'fish_sim':
-            argv += ['-p', f'world:={world}', '-p', f'real_time_factor:={RTF}',
+            argv += ['-p', f'world:={world}', '-p', f'real_time_factor:={rtf}',
                      *fish_args]
         else:
             argv += ['-p', 'use_sim_time:=true']
@@ -129,8 +129,8 @@ def loop(tmp_path):
     ros = InProcess(domain)
     started = []
 
-    def start(ns='', fish_args=()):
-        procs = start_loop(tmp_path, env, ns, fish_args=fish_args)
+    def start(ns='', fish_args=(), rtf=RTF):
+        procs = start_loop(tmp_path, env, ns, fish_args=fish_args, rtf=rtf)
         started.append(procs)
         return procs
     yield ros, start
@@ -181,10 +181,12 @@ def test_demo_world_closed_loop(loop):
 
 def test_odometry_loss_stops_within_one_period_and_resumes(loop):
     ros, start = loop
-    procs = start()
+    # 2x real time: the latency is judged in simulated time, and on a loaded 2-core machine
+    # a planner cycle can lag the simulator by tens of milliseconds at 4x
+    procs = start(rtf=2.0)
     rec = Recorder(ros, '', (12.0, 4.0, -1.5))
     assert run_until(ros, rec, procs, lambda: rec.statuses[-3:] == ['tracking'] * 3 and
-                     rec.now() > 15.0, 60)
+                     rec.now() > 15.0, 90)
     client = AsyncParameterClient(rec.node, 'fish_sim')
     assert client.wait_for_services(timeout_sec=10.0)
     fut = client.set_parameters([Parameter('publish_odom', Parameter.Type.BOOL, False)])

@@ -60,6 +60,9 @@ def test_detector_hysteresis_and_debounce_on_scripted_trace(ros):
     pub = drv.create_publisher(FluidPressure, 'pressure', qos.SENSOR)
     media = []
     drv.create_subscription(String, 'medium', lambda m: media.append(m.data), qos.LATCHED)
+    # the latched 'unknown' must have arrived before the trace starts (a late joiner only
+    # gets the newest latched sample)
+    assert ros.spin_until(lambda: media == ['unknown'], timeout=10.0)
     rng = np.random.default_rng(5)
     # land, noise just under the enter threshold, deep, noise just over the exit
     # threshold, land again: 5 s each at 20 Hz, sigma 300 Pa
