@@ -284,6 +284,12 @@ def quality(args) -> Dict:
                     ('--workers', args.workers)):
         if v < (1 if name in ('--steps', '--workers') else 0):
             fail('bench', UsageError(f'{name} must be positive'))
+    if barn:
+        from .bench_worlds import barn_path
+        if not os.path.exists(barn_path()):
+            fail('bench', UsageError(f'BARN data not found at {barn_path()} (the copy of '
+                                     'shared/ next to the checkout, or set AMPHIBIOUS_BARN; '
+                                     '--barn 0 skips BARN)'))
     runs = run_quality(per, barn, steps, args.workers, families,
                        progress=None if args.json else
                        lambda i, n, w: _progress(i, n, w, False))

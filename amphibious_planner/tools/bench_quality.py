@@ -81,10 +81,8 @@ def jobs(per_family: int, barn: int, steps: int, families=FAMILIES,
     """Return the list of (suite, family, world key, step budget) to run."""
     out = [('family', f, seed * 1000 + i, steps) for f in families for i in range(per_family)]
     if barn:
-        path = barn_path()
-        if os.path.exists(path):
-            ids = [int(i) for i in np.load(path)['world_ids']]
-            out += [('barn', 'barn', i, steps) for i in ids[:barn]]
+        ids = [int(i) for i in np.load(barn_path())['world_ids']]
+        out += [('barn', 'barn', i, steps) for i in ids[:barn]]
     return out
 
 
