@@ -12,8 +12,7 @@ from .dynamics import DynamicLimits, MEDIA
 from .hybrid import PlannerConfig
 from .improved_field import ApfParams
 from .medium_detector import DetectorParams
-from .parameters import (build, DETECTOR_SPECS, DYNAMICS_SPECS, load_params_file,
-                         PLANNER_SPECS, resolve)
+from .parameters import build, load_params_file, resolve, SPECS_BY_SECTION
 
 
 def planner_config(values: Mapping[str, Any]) -> PlannerConfig:
@@ -55,7 +54,6 @@ def load_section(path: Optional[str], section: str, strict: bool = True) -> Dict
 
     :param section: 'planner', 'dynamics_server' or 'environment_detector'.
     """
-    specs = {'planner': PLANNER_SPECS, 'dynamics_server': DYNAMICS_SPECS,
-             'environment_detector': DETECTOR_SPECS}[section]
+    specs = SPECS_BY_SECTION[section]
     values = load_params_file(path) if path else {}
     return resolve(specs, values, path or '<defaults>', strict=strict)

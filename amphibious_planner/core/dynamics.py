@@ -7,8 +7,8 @@ server holds one :class:`DynamicLimits` per medium and, when the medium changes,
 section 5.2: 0 steps switches at once, 20 blends).
 """
 
-from dataclasses import asdict, dataclass, replace
-from typing import Dict, Mapping, Optional
+from dataclasses import dataclass
+from typing import Mapping, Optional
 
 import numpy as np
 
@@ -44,10 +44,6 @@ class DynamicLimits:
     def from_mapping(values: Mapping[str, float], prefix: str = '') -> 'DynamicLimits':
         """Build from ``values[prefix + field]`` for every field."""
         return DynamicLimits(**{k: float(values[prefix + k]) for k in LIMIT_FIELDS})
-
-    def as_dict(self) -> Dict[str, float]:
-        """Return {field: value}."""
-        return asdict(self)
 
     def as_array(self) -> np.ndarray:
         """Return the fields as a float64 vector in ``LIMIT_FIELDS`` order."""
@@ -164,8 +160,3 @@ class LimitBlender:
             self._active = target
         else:
             self._active = blend(self._from, target, self._k / self._steps)
-
-
-def with_updates(limits: DynamicLimits, **changes: float) -> DynamicLimits:
-    """Return a copy of ``limits`` with some fields changed (whole-struct swap)."""
-    return replace(limits, **changes)

@@ -10,7 +10,7 @@ numbers.  Names are dotted (``apf.k_att``); in YAML they are nested mappings und
 
 from dataclasses import dataclass, fields
 import math
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
 import yaml
 
@@ -294,8 +294,3 @@ def build(cls, values: Mapping[str, Any], prefix: str = ''):
     """Construct the frozen dataclass ``cls`` from ``values[prefix + field]``."""
     return cls(**{f.name: values[prefix + f.name] for f in fields(cls)
                   if prefix + f.name in values})
-
-
-def spec_names(specs: Iterable[ParamSpec]) -> List[str]:
-    """Return the names of ``specs`` in order."""
-    return [s.name for s in specs]

@@ -6,7 +6,7 @@ that the node logs (throttled) and counts; none of them lets a non-finite value 
 """
 
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3
@@ -23,11 +23,6 @@ class Rejected(ValueError):
 
 
 # ----------------------------------------------------------------------------- time
-def stamp_to_sec(stamp: Time) -> float:
-    """Return a builtin_interfaces/Time in seconds."""
-    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
-
-
 def sec_to_stamp(t: float) -> Time:
     """Return seconds as a builtin_interfaces/Time (clamped at 0)."""
     t = max(0.0, float(t))
@@ -228,11 +223,3 @@ def score_colour(score: float, lo: float, hi: float, alpha: float = 0.6) -> Colo
         return ColorRGBA(r=0.5, g=0.5, b=0.5, a=0.25)
     s = 0.0 if hi - lo < 1e-12 else (score - lo) / (hi - lo)
     return ColorRGBA(r=float(1.0 - s), g=float(s), b=0.1, a=alpha)
-
-
-def maybe(value: Optional[np.ndarray]) -> Optional[np.ndarray]:
-    """Return ``value`` if it is a finite array, else None."""
-    if value is None:
-        return None
-    arr = np.asarray(value, dtype=float)
-    return arr if np.all(np.isfinite(arr)) else None
