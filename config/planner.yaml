@@ -69,6 +69,19 @@
       safety_margin: 0.05
       # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower.
       exact_clearance: false
+    guide:
+      # Hybrid planner on land: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
+      enabled: true
+      # Half side of the wavefront grid centred on the robot, m (about the sensor range). [0.5 .. 50]
+      radius: 4.0
+      # Cell size of the wavefront grid, m. [0.01 .. 1]
+      resolution: 0.1
+      # Extra cost w of cells near obstacles: 1 + w (1 - c/rho0)^2 at clearance c < rho0. [0 .. 1000]
+      cost_weight: 2.0
+      # The wavefront plans over obstacles seen within this time (0: only the current cloud); the dynamic window always uses the current cloud only, s. [0 .. 3600]
+      memory_s: 60.0
+      # Cells along the previous path cost this fraction less, so that near-equal routes around an obstacle do not flip from cycle to cycle. [0 .. 0.9]
+      hysteresis: 0.25
     # Control loop rate, Hz. [0.5 .. 200]
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

@@ -5,6 +5,8 @@ import json
 import subprocess
 import sys
 
+from ros_harness import fresh_domain, ros_env
+
 KEYS = {'medium', 'points', 'rollouts', 'horizon_s', 'median_ms', 'p90_ms', 'p99_ms',
         'max_ms', 'reference_median_ms', 'speedup', 'same_command'}
 
@@ -65,3 +67,27 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     bad = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
                           '--families', 'volcano'], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and 'unknown families' in bad.stderr
+
+
+def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):
+    env = ros_env(fresh_domain())
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'loop',
+                          '--quick', '--cycles', '40', '--json', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=240, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads(out.stdout)            # node logs must not reach stdout
+    rows = doc['loop']
+    assert {r['rate_hz'] for r in rows} == {10.0, 20.0}
+    for r in rows:
+        assert r['points'] == 10_000 and r['cycles'] == 40
+        assert r['answered'] + r['dropped_cycles'] == r['cycles']
+        assert r['answered'] > 0
+        assert 0 < r['latency_p50_ms'] <= r['latency_p99_ms'] <= r['latency_max_ms']
+        assert set(r['cpu_share']) >= {'planner', 'dynamics_server', 'environment_detector'}
+        assert r['final_status'] == 'tracking'
+        assert all(c in (0, -2, -15) for c in r['exit_codes'].values()), r['exit_codes']
+    assert set(doc['figures']) >= {'latency_p99_ms_max', 'dropped_cycles_20hz'}
+    with open(tmp_path / 'loop.csv') as f:
+        assert len(list(csv.DictReader(f))) == len(rows)
+    assert (tmp_path / 'loop_latency.png').stat().st_size > 10_000
+    assert 'planner' in (tmp_path / 'loop_nodes.log').read_text()

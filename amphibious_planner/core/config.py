@@ -12,6 +12,7 @@ from .dynamics import DynamicLimits, MEDIA
 from .hybrid import PlannerConfig
 from .improved_field import ApfParams
 from .medium_detector import DetectorParams
+from .navigation_field import GuideParams
 from .parameters import build, load_params_file, resolve, SPECS_BY_SECTION
 
 
@@ -19,6 +20,7 @@ def planner_config(values: Mapping[str, Any]) -> PlannerConfig:
     """Build a :class:`PlannerConfig` from resolved planner parameters."""
     return PlannerConfig(apf=build(ApfParams, values, 'apf.'),
                          dwa=build(DwaParams, values, 'dwa.'),
+                         guide=build(GuideParams, values, 'guide.'),
                          robot_radius=float(values['robot_radius']),
                          goal_tolerance=float(values['goal_tolerance']),
                          voxel_size=float(values['voxel_size']),

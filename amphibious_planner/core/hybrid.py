@@ -27,6 +27,8 @@ import numpy as np
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
+from .navigation_field import (carrot, GuideParams, GuidePath, NavigationField,
+                               ObstacleMemory)
 from .obstacles import ObstacleSet
 from .potentials import FieldForces
 
@@ -46,6 +48,7 @@ class PlannerConfig:
 
     apf: ApfParams = field(default_factory=ApfParams)
     dwa: DwaParams = field(default_factory=DwaParams)
+    guide: GuideParams = field(default_factory=GuideParams)
     robot_radius: float = 0.3
     goal_tolerance: float = 0.2
     voxel_size: float = 0.05
@@ -75,6 +78,7 @@ class PlanResult:
     obstacle_count: int = 0
     goal_distance: float = float('nan')
     escapes: int = 0
+    guide_path: Optional[GuidePath] = None
 
 
 class HybridPlanner:
@@ -94,6 +98,9 @@ class HybridPlanner:
         self.vgm = VirtualGoalManager(config.apf)
         self._travelled = 0.0
         self._last_q: Optional[np.ndarray] = None
+        self._guide = NavigationField()
+        self.memory = ObstacleMemory()
+        self._last_to_go: Optional[float] = None
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -103,6 +110,7 @@ class HybridPlanner:
     def reset_clock(self) -> None:
         """Forget time-based history (the clock jumped back)."""
         self.vgm.reset_progress()
+        self.memory.clear()
 
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
@@ -115,6 +123,7 @@ class HybridPlanner:
             raise ValueError(f'goal must be finite, got {goal.tolist()}')
         self.goal = goal
         self.vgm.set_goal(goal)
+        self._guide.forget()
 
     def plan(self, state: RobotState, cloud: np.ndarray, medium: str,
              limits: DynamicLimits, t: float) -> PlanResult:
@@ -157,8 +166,13 @@ class HybridPlanner:
         forces = None
         virtual = None
         target = goal
+        path = None
         if self.use_apf:
-            forces, decision = self._field(q, goal, obstacles, t, planar)
+            guide_xy = self._guide_points(cloud, q, t) if planar and cfg.guide.enabled \
+                else None
+            if guide_xy is not None:
+                path = self._guide_path(guide_xy, q, self.vgm.target_for(q, planar))
+            forces, decision = self._field(q, goal, obstacles, t, planar, path)
             target = decision.target
             virtual = target.copy() if decision.virtual else None
             if decision.exhausted:
@@ -168,7 +182,14 @@ class HybridPlanner:
                                   goal_distance=goal_dist, escapes=self.vgm.escapes)
             if decision.virtual:
                 status = ESCAPING
-            heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
+            if guide_xy is not None and decision.counteracted:
+                path = self._guide_path(guide_xy, q, target)
+            if path is not None:
+                aim = carrot(path, target[:2], cfg.dwa.lookahead)
+                heading_target = target if np.allclose(aim, target[:2]) else \
+                    np.array([aim[0], aim[1], q[2]])
+            else:
+                heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
         else:
             heading_target = goal
 
@@ -189,10 +210,27 @@ class HybridPlanner:
                           heading_target=heading_target, virtual_goal=virtual,
                           forces=forces, window=result, obstacle_points=len(obstacles),
                           obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
-                          escapes=self.vgm.escapes)
+                          escapes=self.vgm.escapes, guide_path=path)
+
+    def _guide_points(self, cloud: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
+        """Land view for the wavefront grid: the cloud in the band plus the memory, (M, 2)."""
+        g = self.config.guide
+        reach = g.radius + g.resolution
+        keep = np.isfinite(cloud).all(axis=1)
+        keep &= np.abs(cloud[:, 2] - q[2]) <= self.config.land_height_band
+        keep &= (np.abs(cloud[:, :2] - q[None, :2]) <= 2.0 * reach).all(axis=1)
+        if g.memory_s <= 0.0:
+            return cloud[keep, :2]
+        return self.memory.update(cloud[keep, :2], t, q[:2], g.resolution, g.memory_s, reach)
+
+    def _guide_path(self, points_xy: np.ndarray, q: np.ndarray,
+                    target: np.ndarray) -> Optional[GuidePath]:
+        cfg = self.config
+        return self._guide.path(points_xy, q[:2], target[:2], cfg.robot_radius,
+                                cfg.apf.rho0, cfg.guide, cfg.dwa.safety_margin)
 
     def _field(self, q: np.ndarray, goal: np.ndarray, obstacles: ObstacleSet, t: float,
-               planar: bool):
+               planar: bool, path: Optional[GuidePath] = None):
         """Compute the forces toward the current target and the virtual-goal decision."""
         cfg = self.config
         p = cfg.apf
@@ -203,7 +241,18 @@ class HybridPlanner:
         def clearance_of(points):
             return obstacles.distance(points) - r
 
-        decision = self.vgm.decide(q, t, forces, clearance_of, planar, self._travelled)
+        to_go = rebase = None
+        if path is not None:
+            # The remaining path grew because the memory learned an obstacle (or, without
+            # memory, jumped in one cycle): new knowledge, not lack of progress.
+            to_go = path.length_to_go
+            last = self._last_to_go
+            grew = last is not None and to_go > last + 1e-3
+            rebase = grew and (self.memory.learned > 0 or cfg.guide.memory_s <= 0.0
+                               and to_go > last + 0.5)
+        self._last_to_go = to_go
+        decision = self.vgm.decide(q, t, forces, clearance_of, planar, self._travelled, to_go,
+                                   bool(rebase))
         if decision.counteracted and decision.virtual:
             forces = improved_forces(q, decision.target, goal, nearest, p, r)
         return forces, decision

@@ -187,14 +187,17 @@ class ProgressMonitor:
         self._s0 = 0.0
         self._best = np.inf
 
-    def stalled(self, distance: float, t: float, travelled: Optional[float] = None) -> bool:
+    def stalled(self, distance: float, t: float, travelled: Optional[float] = None,
+                rebase: bool = False) -> bool:
         """
         Feed the distance to the target at time ``t``; True when the window saw no gain.
 
         :param travelled: path length covered so far (cumulative), m, if known.
+        :param rebase: the distance grew because of new knowledge (a guide path that met
+            a newly seen obstacle), not lack of progress: measure from here.
         """
         s = 0.0 if travelled is None else travelled
-        if self._t0 is None or t < self._t0 or s < self._s0:
+        if self._t0 is None or t < self._t0 or s < self._s0 or rebase:
             self._t0, self._s0, self._best = t, s, distance
             return False
         if distance < self._best - self.epsilon:
@@ -275,7 +278,8 @@ class VirtualGoalManager:
         return _flatten(self.target, q, planar)
 
     def decide(self, q: np.ndarray, t: float, forces: FieldForces, clearance_of=None,
-               planar: bool = False, travelled: Optional[float] = None) -> TargetDecision:
+               planar: bool = False, travelled: Optional[float] = None,
+               to_go: Optional[float] = None, rebase: bool = False) -> TargetDecision:
         """
         Update the target from the position, time and the forces toward the target.
 
@@ -283,6 +287,10 @@ class VirtualGoalManager:
         :param t: time, s (iterations * dt for the point-robot methods).
         :param planar: plan in the horizontal plane through ``q`` (land).
         :param travelled: cumulative path length, m (enables the travel window).
+        :param to_go: remaining path length to the target along a guide (wavefront) path;
+            progress is then measured on it, and a vanishing force is no counteraction
+            (the guide path does not stop where the force cancels).
+        :param rebase: ``to_go`` grew with new knowledge; restart the progress window.
         :return: the decision, with ``target`` in the planning frame.
         """
         p = self.p
@@ -300,8 +308,10 @@ class VirtualGoalManager:
             return TargetDecision(goal, False, False, False)
 
         f_att = float(np.linalg.norm(forces.attraction))
-        vanished = float(np.linalg.norm(forces.total)) < p.counteraction_force_ratio * f_att
-        stalled = self._monitor.stalled(dist_t, t, travelled)
+        vanished = to_go is None and \
+            float(np.linalg.norm(forces.total)) < p.counteraction_force_ratio * f_att
+        stalled = self._monitor.stalled(dist_t if to_go is None else to_go, t, travelled,
+                                        rebase)
         if not (vanished or stalled):
             return TargetDecision(target, self.virtual_goal is not None, False, False)
 

@@ -143,7 +143,25 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
               'ones (collision decisions are exact either way); slower.', 'bool'),
 )
 
-PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + (
+GUIDE_SPECS: Tuple[ParamSpec, ...] = (
+    ParamSpec('guide.enabled', True,
+              'Hybrid planner on land: follow the shortest path of a local wavefront over '
+              'the obstacle cost instead of the bare resultant force (README, "Wavefront '
+              'guidance"); false = the paper\'s force only.', 'bool'),
+    _f('guide.radius', 4.0, 0.5, 50.0,
+       'Half side of the wavefront grid centred on the robot, m (about the sensor range).'),
+    _f('guide.resolution', 0.1, 0.01, 1.0, 'Cell size of the wavefront grid, m.'),
+    _f('guide.cost_weight', 2.0, 0.0, 1000.0,
+       'Extra cost w of cells near obstacles: 1 + w (1 - c/rho0)^2 at clearance c < rho0.'),
+    _f('guide.memory_s', 60.0, 0.0, 3600.0,
+       'The wavefront plans over obstacles seen within this time (0: only the current '
+       'cloud); the dynamic window always uses the current cloud only, s.'),
+    _f('guide.hysteresis', 0.25, 0.0, 0.9,
+       'Cells along the previous path cost this fraction less, so that near-equal routes '
+       'around an obstacle do not flip from cycle to cycle.'),
+)
+
+PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + (
     _f('control_rate', 10.0, 0.5, 200.0, 'Control loop rate, Hz.', read_only=True),
     _f('robot_radius', 0.3, 0.01, 5.0, 'Robot radius for clearance, m.'),
     _f('goal_tolerance', 0.2, 0.01, 10.0, 'Goal reached within this distance, m.'),

@@ -16,7 +16,7 @@ Perception is the same :class:`SimulatedSensor` for every method, and the planne
 the code the ``planner`` node runs.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import time
 from typing import Any, Dict, List, Mapping, Optional
@@ -125,8 +125,7 @@ def simulate(world: World, method: str, planner_values: Mapping[str, Any],
         raise ValueError(f'unknown method {method!r} (choose from {", ".join(METHODS)})')
     cfg = planner_config(planner_values)
     # The world says how big this robot is and how close counts as arrived.
-    cfg = PlannerConfig(cfg.apf, cfg.dwa, world.robot_radius, world.goal_tolerance,
-                        cfg.voxel_size, cfg.land_height_band, cfg.control_period)
+    cfg = replace(cfg, robot_radius=world.robot_radius, goal_tolerance=world.goal_tolerance)
     sensor = SimulatedSensor(world, settings.sensor_range, settings.sensor_resolution,
                              settings.sensor_noise_std, settings.seed)
     if method in ('traditional_apf', 'improved_apf'):

@@ -1,13 +1,16 @@
 """
 ``planner``: odometry + obstacles + goal + medium + active limits -> ``cmd_vel``.
 
-Subscriptions only cache (with their receive time); one timer at ``control_rate`` reads a
-parameter snapshot, checks that every input is fresh, runs
+Subscriptions cache (with their receive time); a cycle reads a parameter snapshot, checks
+that every input is fresh, runs
 :meth:`amphibious_planner.core.hybrid.HybridPlanner.plan` and publishes ``cmd_vel``
 (geometry_msgs/Twist, body frame), ``planner/plan`` (chosen rollout), ``planner/markers``,
-``planner/status`` and ``diagnostics``.  Any stop reason (no goal, medium unknown, stale
-odometry or obstacles, no limits yet, goal reached, an exception in the cycle) publishes a
-zero Twist and says why.
+``planner/status`` and ``diagnostics``.  By default each odometry message runs a cycle
+(latency = compute time) and a timer at ``control_rate`` runs the cycle whenever odometry
+has not for 1.5 periods, so that stale odometry still stops the robot; with
+``cycle_on_odometry:=false`` the timer runs every cycle.  Any stop reason (no goal, medium
+unknown, stale odometry or obstacles, no limits yet, goal reached, an exception in the
+cycle) publishes a zero Twist and says why.
 
 The active limits come from the dynamics server's ``active.*`` parameters: read once the
 server answers, then followed through ``/parameter_events``.  If the server disappears the
@@ -58,6 +61,11 @@ NODE_SPECS = PLANNER_SPECS + (
     bool_spec('expect_obstacles', True,
               'True: no fresh obstacle cloud or scan means stop (never drive blind).'),
     bool_spec('publish_markers', True, 'Publish planner/markers every cycle.'),
+    bool_spec('cycle_on_odometry', True,
+              'True: each odometry message runs one cycle at once (odometry-to-command '
+              'latency = compute time; at most one cycle per half control period), the '
+              'timer only stops the robot when odometry is stale.  False: cycles run on '
+              'the control_rate timer.', read_only=True),
 )
 _PLANNER = {s.name for s in PLANNER_SPECS}
 
@@ -122,7 +130,9 @@ class Planner(Node):
         self._pending_since = 0.0
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
                                  qos_profile_parameter_events)
-        self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_timer)
+        self._period = 1.0 / self.get_parameter('control_rate').value
+        self._on_odometry = bool(self.get_parameter('cycle_on_odometry').value)
+        self.create_timer(self._period, self._on_timer)
         self.create_timer(1.0, self._on_diagnostics)
         self.create_timer(1.0, self._poll_server)
 
@@ -173,6 +183,11 @@ class Planner(Node):
             self._reject('odom', str(e))
             return
         self._odom.stamp = self._now()
+        if self._on_odometry:
+            last = self._last_cycle_t
+            if last is None or self._odom.stamp - last >= 0.5 * self._period or \
+                    self._odom.stamp < last:
+                self._cycle()
 
     def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
         """Shared body of the cloud and scan callbacks: check, convert, transform, cache."""
@@ -296,6 +311,14 @@ class Planner(Node):
         return None
 
     def _on_timer(self) -> None:
+        if self._on_odometry and self._last_cycle_t is not None:
+            now = self._now()
+            if now >= self._last_cycle_t and now - self._last_cycle_t < 1.5 * self._period:
+                return          # odometry is driving the cycles
+        self._cycle()
+
+    def _cycle(self) -> None:
+        """One control cycle: stop checks, plan, publish cmd_vel, status."""
         t0 = time.perf_counter()
         now = self._now()
         command = np.zeros(3)

@@ -1,7 +1,12 @@
 """
 ``bench``: benchmarks with numbers, CSV and plots (speed targets live here, not in tests).
 
-    bench step [--quick] [--json] [--out DIR] [--reps N]
+    bench step|quality|loop|all [--quick] [--json] [--out DIR] [suite options]
+
+``quality`` (:mod:`bench_quality`): success, collisions and path ratio of the four methods
+on seeded world families and BARN.  ``loop`` (:mod:`bench_loop`): odometry -> cmd_vel
+latency of the real nodes over DDS.  ``all`` runs the three in turn and prints one object
+with a key per suite.  ``--quick`` makes each suite end within about a minute.
 
 ``step``: the hybrid planner step (APF + dynamic window at the shipped sampling) timed on
 land (2-D) and under water (3-D), for obstacle clouds of 100 .. 100 000 points and 100 /
@@ -46,7 +51,8 @@ REFERENCE_BUDGET = 1.5e8        # K x T x M distance evaluations per reference s
 def build_parser() -> ArgumentParser:
     """Build the command-line interface."""
     p = ArgumentParser(prog='bench', description='Planner benchmarks.')
-    p.add_argument('suite', choices=['step', 'quality'], help='which suite to run')
+    p.add_argument('suite', choices=['step', 'quality', 'loop', 'all'],
+                   help='which suite to run (all: step, quality and loop in turn)')
     p.add_argument('--quick', action='store_true', help='a preset that ends within a minute')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--out', default='bench_out', help='folder for CSV and PNG output')
@@ -61,6 +67,8 @@ def build_parser() -> ArgumentParser:
                    help='quality: comma-separated families (default: all; --quick: four)')
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='quality: worker processes (default: one per core)')
+    p.add_argument('--cycles', type=int, default=None,
+                   help='loop: measured cycles per configuration (default 1000, --quick 150)')
     return p
 
 
@@ -323,20 +331,106 @@ def quality(args) -> Dict:
             'families': list(families)}
 
 
+def loop(args) -> Dict:
+    """Run the loop suite and write its CSV and plot."""
+    from .bench_loop import run_loop
+    result = run_loop(args.quick, make_scene, args.out, None if args.json else
+                      (lambda i, n, label: _progress(i, n, label, False)), args.cycles)
+    os.makedirs(args.out, exist_ok=True)
+    rows = result['loop']
+    csv_path = os.path.join(args.out, 'loop.csv')
+    flat = [{k: (v if not isinstance(v, dict) else json.dumps(v)) for k, v in r.items()}
+            for r in rows]
+    with open(csv_path, 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(flat[0].keys()))
+        w.writeheader()
+        w.writerows(flat)
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    labels = [f'{r["medium"]} {r["rate_hz"]:g} Hz' for r in rows]
+    x = np.arange(len(rows))
+    for j, (key, name) in enumerate((('latency_p50_ms', 'p50'), ('latency_p99_ms', 'p99'),
+                                     ('latency_max_ms', 'max'))):
+        ax.bar(x + 0.27 * (j - 1), [r[key] for r in rows], 0.27, label=name)
+    ax.axhline(10.0, color='k', ls='--', lw=1, label='target p99 10 ms')
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels)
+    ax.set_ylabel('odometry -> cmd_vel latency [ms]')
+    ax.set_title(f'bench loop: real nodes over DDS, 10 000-point clouds, '
+                 f'{result["cycles_per_config"]} cycles each')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    png = os.path.join(args.out, 'loop_latency.png')
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    result['files'] = [csv_path, png, result['node_log']]
+    return result
+
+
+def _print_step(result: Dict) -> None:
+    for r in result['step']:
+        print(f'{r["medium"]:5s} {r["points"]:>7d} pts {r["rollouts"]:>5d} rollouts: '
+              f'median {r["median_ms"]:8.2f} ms  p99 {r["p99_ms"]:8.2f} ms  '
+              f'reference {r["reference_median_ms"]} ms  speed-up {r["speedup"]}  '
+              f'same command {r["same_command"]}')
+    print('memory:', result['memory'])
+
+
+def _print_quality(result: Dict) -> None:
+    for s in result['summary']:
+        print(f'{s["family"]:22s} {s["method"]:16s} n={s["worlds"]:3d} success '
+              f'{s["success_rate"]:.2f} collisions {s["collision_rate"]:.2f} path ratio '
+              f'{s["path_ratio_median"]} (p90 {s["path_ratio_p90"]}) time '
+              f'{s["time_to_goal_median_s"]} s  min clearance {s["min_clearance_m"]}  '
+              f'virtual goals {s["virtual_goals_mean"]}')
+
+
+def _print_loop(result: Dict) -> None:
+    for r in result['loop']:
+        print(f'{r["medium"]:5s} {r["rate_hz"]:4g} Hz {r["points"]} pts: latency p50 '
+              f'{r["latency_p50_ms"]} ms p99 {r["latency_p99_ms"]} ms max '
+              f'{r["latency_max_ms"]} ms; dropped {r["dropped_cycles"]}/{r["cycles"]}; '
+              f'CPU share {r["cpu_share"]}')
+
+
+def _run_suite(suite: str, args) -> Dict:
+    if suite == 'quality':
+        result = quality(args)
+        printer = _print_quality
+    elif suite == 'loop':
+        result = loop(args)
+        printer = _print_loop
+    else:
+        result = run_step(args.quick, args.reps, args.json)
+        result['files'] = write_outputs(result, args.out)
+        printer = _print_step
+    if not args.json:
+        printer(result)
+        print('figures:', result['figures'])
+        print('written:', ', '.join(result['files']))
+    return result
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of the ``bench`` executable."""
     args = build_parser().parse_args(argv)
     try:
         if args.reps is not None and args.reps < 1:
             raise UsageError('--reps must be >= 1')
+        if args.cycles is not None and args.cycles < 10:
+            raise UsageError('--cycles must be >= 10')
     except UsageError as e:
         fail('bench', e)
     t0 = time.perf_counter()
-    if args.suite == 'quality':
-        result = quality(args)
-    else:
-        result = run_step(args.quick, args.reps, args.json)
-        result['files'] = write_outputs(result, args.out)
+    suites = ('step', 'quality', 'loop') if args.suite == 'all' else (args.suite,)
+    parts = {}
+    for suite in suites:
+        ts = time.perf_counter()
+        parts[suite] = _run_suite(suite, args)
+        parts[suite]['wall_time_s'] = round(time.perf_counter() - ts, 1)
+    result = parts[suites[0]] if len(suites) == 1 else dict(parts)
     result['machine'] = {'python': platform.python_version(), 'numpy': np.__version__,
                          'cpu': platform.processor() or platform.machine(),
                          'cores': os.cpu_count()}
@@ -345,24 +439,6 @@ def main(argv: Optional[List[str]] = None) -> int:
     result['quick'] = args.quick
     if args.json:
         print(json.dumps(result))
-    elif args.suite == 'quality':
-        for s in result['summary']:
-            print(f'{s["family"]:22s} {s["method"]:16s} n={s["worlds"]:3d} success '
-                  f'{s["success_rate"]:.2f} collisions {s["collision_rate"]:.2f} path ratio '
-                  f'{s["path_ratio_median"]} (p90 {s["path_ratio_p90"]}) time '
-                  f'{s["time_to_goal_median_s"]} s  min clearance {s["min_clearance_m"]}  '
-                  f'virtual goals {s["virtual_goals_mean"]}')
-        print('figures:', result['figures'])
-        print('written:', ', '.join(result['files']))
-    else:
-        for r in result['step']:
-            print(f'{r["medium"]:5s} {r["points"]:>7d} pts {r["rollouts"]:>5d} rollouts: '
-                  f'median {r["median_ms"]:8.2f} ms  p99 {r["p99_ms"]:8.2f} ms  '
-                  f'reference {r["reference_median_ms"]} ms  speed-up {r["speedup"]}  '
-                  f'same command {r["same_command"]}')
-        print('memory:', result['memory'])
-        print('figures:', result['figures'])
-        print('written:', ', '.join(result['files']))
     return 0
 
 

@@ -62,11 +62,11 @@ def _die_with_parent() -> None:
         pass
 
 
-def start_nodes(world: str, namespace: str, rtf: float,
-                extra: Dict[str, List[str]]) -> Dict[str, subprocess.Popen]:
-    """Start every node as a child process; returns {name: Popen}."""
+def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[str]],
+                nodes=NODES, sim_time: bool = True, log=None) -> Dict[str, subprocess.Popen]:
+    """Start ``nodes`` as child processes (output to ``log``, a file, if given)."""
     procs = {}
-    for name in NODES:
+    for name in nodes:
         cmd = [sys.executable, '-m', f'amphibious_planner.nodes.{name}', '--ros-args']
         if namespace:
             cmd += ['-r', f'__ns:=/{namespace.strip("/")}']
@@ -74,10 +74,11 @@ def start_nodes(world: str, namespace: str, rtf: float,
             cmd += ['--params-file', config_path(f)]
         if name == 'fish_sim':
             cmd += ['-p', f'world:={world}', '-p', f'real_time_factor:={rtf}']
-        else:
+        elif sim_time:
             cmd += ['-p', 'use_sim_time:=true']
         cmd += extra.get(name, [])
-        procs[name] = subprocess.Popen(cmd, preexec_fn=_die_with_parent)
+        procs[name] = subprocess.Popen(cmd, preexec_fn=_die_with_parent, stdout=log,
+                                       stderr=subprocess.STDOUT if log else None)
     return procs
 
 

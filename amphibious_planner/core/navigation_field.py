@@ -1,0 +1,266 @@
+"""
+Wavefront guidance on land: a local navigation function over the improved field's cost.
+
+The improved APF of the paper follows the resultant force, so any configuration of
+obstacles that cancels the attraction (a wall across the way, a U-shaped trap, a gap
+narrower than the repulsion's reach) is a local minimum it can only leave through virtual
+goals, and with a 3 m sensor those are placed blind.  On land the hybrid planner can do
+better at little cost, the way ``dwa_local_planner`` scores against a grid wavefront:
+
+1. the obstacle points within ``land_height_band`` of the robot are rasterised onto a
+   square grid of half side ``guide.radius`` centred on the robot;
+2. each cell's clearance c (Euclidean distance transform minus the robot radius) gives its
+   traversal cost  1 + w * max(0, 1 - c/rho0)^2  (the repulsion's reach rho0 shapes the
+   cost, as it shapes U_rep), plus a large constant where c is below the dynamic window's
+   safety margin (the robot would touch);
+3. Dijkstra from the target over the 8-connected grid: the target's cell if it lies in the
+   grid, else every border cell with the straight-line distance from there to the target
+   (unknown space beyond the grid is assumed free);
+4. the robot follows that field's shortest path: the dynamic window's heading target is
+   the point ``dwa.lookahead`` along it.
+
+The result is free of local minima inside the grid, passes any gap the robot fits
+through, and still prefers wide berths (the cost term).  Traps larger than the grid
+remain the virtual goals' job: the progress monitor then measures the remaining path
+length instead of the straight-line distance.  Under water the planner keeps the paper's
+3-D force (the families there have no trap the force cannot leave; README).
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional
+
+import numpy as np
+from scipy import sparse
+from scipy.ndimage import binary_dilation, distance_transform_edt
+from scipy.sparse.csgraph import dijkstra
+
+#: Extra cost per metre inside cells where the robot would touch an obstacle: such cells
+#: are passable only to leave them (the robot may already be inside after noise).
+BLOCKED_COST = 1000.0
+
+
+@dataclass(frozen=True)
+class GuideParams:
+    """See :data:`parameters.GUIDE_SPECS`."""
+
+    enabled: bool = True
+    radius: float = 4.0
+    resolution: float = 0.1
+    cost_weight: float = 2.0
+    memory_s: float = 60.0
+    hysteresis: float = 0.25
+
+
+@dataclass
+class GuidePath:
+    """The wavefront's shortest path from the robot toward the target, in the plane."""
+
+    points: np.ndarray          # (P, 2) from the robot's cell toward the target
+    length_to_go: float         # path length to the target (border + straight line), m
+    blocked_start: bool         # the robot's own cell is closer than its radius
+    clearance: Optional[np.ndarray] = None     # (n, n) grid clearance, m
+    origin: Optional[np.ndarray] = None        # centre of cell (0, 0)
+    resolution: float = 0.1
+
+    def clearance_at(self, xy: np.ndarray) -> np.ndarray:
+        """Grid clearance at (K, 2) points (inf outside the grid)."""
+        n = self.clearance.shape[0]
+        ij = np.floor((np.asarray(xy, float) - self.origin) / self.resolution + 0.5)
+        ij = ij.astype(np.int64)
+        ok = ((ij >= 0) & (ij < n)).all(axis=1)
+        out = np.full(len(ij), np.inf)
+        out[ok] = self.clearance[ij[ok, 0], ij[ok, 1]]
+        return out
+
+
+def _edges(n: int):
+    """Return (rows, cols, lengths in cells) of an n x n 8-connected grid, each edge once."""
+    idx = np.arange(n * n).reshape(n, n)
+    rows, cols, lens = [], [], []
+    for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = idx[max(0, -di):n - max(0, di), max(0, -dj):n - max(0, dj)]
+        b = idx[max(0, di):n + min(0, di) or None, max(0, dj):n + min(0, dj) or None]
+        rows.append(a.ravel())
+        cols.append(b.ravel())
+        lens.append(np.full(a.size, math.hypot(di, dj)))
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(lens)
+
+
+class ObstacleMemory:
+    """
+    Obstacle cells seen in the last ``memory_s`` seconds, in the planning (odometry) frame.
+
+    The wavefront plans over what the robot has seen recently, not only what is in view:
+    with a range-limited sensor a wall that has dropped out of view would otherwise open
+    again and the path would flip back and forth around it.  One point per cell of the
+    grid resolution, stamped with when it was last seen; cells older than ``memory_s``
+    are forgotten (a moved obstacle leaves a ghost for at most that long), and so are
+    cells beyond twice the grid's reach, so the memory stays bounded.  The dynamic window
+    checks collisions against the live cloud only.
+    """
+
+    def __init__(self):
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget everything (clock jumped back)."""
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.stamps = np.zeros(0)
+        self._res = None
+        self.learned = 0            # cells not in memory before the last update
+
+    def update(self, points_xy: np.ndarray, t: float, centre: np.ndarray, res: float,
+               memory_s: float, reach: float) -> np.ndarray:
+        """Add the points seen at ``t``; return the remembered cell centres, (K, 2)."""
+        if self._res != res or (len(self.stamps) and t < self.stamps.max()):
+            self.clear()
+            self._res = res
+        ij = np.floor(np.asarray(points_xy, float) / res + 0.5).astype(np.int64)
+        new = (ij[:, 0] << 32) + (ij[:, 1] & 0xFFFFFFFF)
+        self.learned = int(np.count_nonzero(~np.isin(np.unique(new), self.keys)))
+        keys = np.concatenate([new, self.keys])
+        stamps = np.concatenate([np.full(len(new), float(t)), self.stamps])
+        keys, first = np.unique(keys, return_index=True)      # newest stamp comes first
+        stamps = stamps[first]
+        xy = _centres(keys, res)
+        keep = (stamps >= t - memory_s) & \
+            (np.abs(xy - np.asarray(centre, float)[None, :]) <= 2.0 * reach).all(axis=1)
+        self.keys, self.stamps = keys[keep], stamps[keep]
+        return xy[keep]
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+
+def _centres(keys: np.ndarray, res: float) -> np.ndarray:
+    i = keys >> 32
+    j = (keys & 0xFFFFFFFF).astype(np.int64)
+    j = np.where(j >= 1 << 31, j - (1 << 32), j)
+    return res * np.stack([i, j], axis=1).astype(float)
+
+
+class NavigationField:
+    """Builds the grid once per size and answers :meth:`path` queries; keeps no history."""
+
+    def __init__(self):
+        self._n = -1
+        self._edges = None
+        self._border = None
+        self.forget()
+
+    def forget(self) -> None:
+        """Drop the previous path (new goal); the next path is chosen afresh."""
+        self._prev: Optional[np.ndarray] = None
+        self._prev_target: Optional[np.ndarray] = None
+
+    def _grid(self, n: int):
+        if n != self._n:
+            self._n = n
+            self._edges = _edges(n)
+            idx = np.arange(n * n).reshape(n, n)
+            self._border = np.unique(np.concatenate(
+                [idx[0], idx[-1], idx[:, 0], idx[:, -1]]))
+        return self._edges, self._border
+
+    def path(self, points_xy: np.ndarray, start_xy: np.ndarray, target_xy: np.ndarray,
+             robot_radius: float, rho0: float, p: GuideParams,
+             margin: float = 0.0) -> Optional[GuidePath]:
+        """
+        Return the shortest path of the wavefront from ``start_xy`` toward ``target_xy``.
+
+        :param points_xy: (M, 2) obstacle points in the planning plane, metres.
+        :param margin: cells with a clearance below this count as touching (the dynamic
+            window's safety margin: a path the window may not follow is no path).
+        :return: None when no finite path exists (cannot happen with finite costs, kept
+            for safety).
+        """
+        res = float(p.resolution)
+        n = 2 * int(math.ceil(p.radius / res)) + 1
+        origin = np.asarray(start_xy, float) - (n // 2) * res     # centre of cell (0, 0)
+        occ = np.zeros((n, n), dtype=bool)
+        if len(points_xy):
+            ij = np.floor((np.asarray(points_xy, float) - origin) / res + 0.5).astype(np.int64)
+            ok = ((ij >= 0) & (ij < n)).all(axis=1)
+            occ[ij[ok, 0], ij[ok, 1]] = True
+        if occ.any():
+            clearance = distance_transform_edt(~occ) * res - robot_radius
+        else:
+            clearance = np.full((n, n), np.inf)
+        near = np.clip(1.0 - clearance / max(rho0, 1e-6), 0.0, 1.0)
+        cost = 1.0 + p.cost_weight * near * near
+        target_xy = np.asarray(target_xy, float)
+        if self._prev is not None and p.hysteresis > 0.0 and \
+                np.linalg.norm(self._prev_target - target_xy) <= res:
+            # Near-equal routes around an obstacle must not flip from cycle to cycle: the
+            # corridor of the last path is cheaper by the hysteresis fraction.
+            ij = np.floor((self._prev - origin) / res + 0.5).astype(np.int64)
+            ij = ij[((ij >= 0) & (ij < n)).all(axis=1)]
+            mask = np.zeros((n, n), dtype=bool)
+            mask[ij[:, 0], ij[:, 1]] = True
+            mask = binary_dilation(mask, iterations=2)
+            cost[mask] *= 1.0 - p.hysteresis
+        cost = (cost + BLOCKED_COST * (clearance < margin)).ravel()
+
+        (rows, cols, lens), border = self._grid(n)
+        weights = res * lens * 0.5 * (cost[rows] + cost[cols])
+        src = n * n
+        tij = np.floor((np.asarray(target_xy, float) - origin) / res + 0.5).astype(np.int64)
+        if ((tij >= 0) & (tij < n)).all():
+            seeds = np.array([tij[0] * n + tij[1]])
+            seed_w = np.array([1e-9])
+        else:
+            seeds = border
+            centres = origin + res * np.stack([border // n, border % n], axis=1)
+            seed_w = np.linalg.norm(centres - target_xy, axis=1) + 1e-9
+        graph = sparse.csr_matrix(
+            (np.concatenate([weights, seed_w]),
+             (np.concatenate([rows, np.full(len(seeds), src)]),
+              np.concatenate([cols, seeds]))), shape=(n * n + 1, n * n + 1))
+        dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
+        start = (n // 2) * n + n // 2
+        if not math.isfinite(dist[start]):
+            return None
+        chain = [start]
+        while pred[chain[-1]] >= 0 and pred[chain[-1]] != src and len(chain) < n * n:
+            chain.append(int(pred[chain[-1]]))
+        cells = np.array(chain)
+        pts = origin + res * np.stack([cells // n, cells % n], axis=1)
+        pts[0] = start_xy
+        steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        to_go = float(steps.sum() + np.linalg.norm(pts[-1] - target_xy))
+        self._prev, self._prev_target = pts, target_xy.copy()
+        return GuidePath(pts, to_go, bool(clearance.ravel()[start] < margin), clearance,
+                         origin, res)
+
+
+def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarray:
+    """
+    Return the point ``lookahead`` toward the path, cutting the grid's corners.
+
+    An 8-connected grid path runs diagonally, then straight (up to 22.5 deg off the true
+    bearing).  The aim is the farthest point of the path (the target included) that the
+    robot sees along a straight line no closer to obstacles than the path itself came up
+    to there (about 30 candidates tried, farthest first); the carrot lies ``lookahead``
+    along that line, or at the aim if that is nearer.
+    """
+    pts = np.vstack([path.points, np.asarray(target_xy, float)[None, :]])
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    start = pts[0]
+    if path.clearance is not None:
+        path_c = np.minimum.accumulate(path.clearance_at(pts))
+        stride = max(1, len(pts) // 30)
+        for k in sorted(set(range(len(pts) - 1, 0, -stride)) | {1}, reverse=True):
+            d = float(np.linalg.norm(pts[k] - start))
+            m = max(2, int(np.ceil(d / (0.5 * path.resolution))) + 1)
+            line = start + np.linspace(0.0, 1.0, m)[1:, None] * (pts[k] - start)
+            if path.clearance_at(line).min() >= path_c[k] - 1e-9:
+                if d <= lookahead:
+                    return pts[k].copy()
+                return start + (lookahead / d) * (pts[k] - start)
+    if cum[-1] <= lookahead:
+        return pts[-1].copy()
+    k = int(np.searchsorted(cum, lookahead))
+    a = (lookahead - cum[k - 1]) / max(seg[k - 1], 1e-12)
+    return pts[k - 1] + a * (pts[k] - pts[k - 1])

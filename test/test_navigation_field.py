@@ -1,0 +1,115 @@
+"""Wavefront guidance on land: paths through gaps, out of traps, memory and hysteresis."""
+
+from amphibious_planner.core.navigation_field import (carrot, GuideParams, NavigationField,
+                                                      ObstacleMemory)
+from amphibious_planner.core.simulation import simulate, SimulationSettings
+from amphibious_planner.tools.bench_worlds import generate
+import numpy as np
+import pytest
+
+R = 0.3
+P = GuideParams()
+
+
+def wall(a, b, step=0.05):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = int(np.ceil(np.linalg.norm(b - a) / step)) + 1
+    return np.linspace(a, b, n)
+
+
+def test_free_space_path_is_straight_and_to_go_is_the_distance():
+    path = NavigationField().path(np.zeros((0, 2)), np.zeros(2), np.array([2.0, 1.0]),
+                                  R, 1.0, P)
+    assert path is not None and not path.blocked_start
+    assert path.length_to_go == pytest.approx(np.hypot(2.0, 1.0), rel=0.1)
+    # the grid path runs diagonally first; the carrot cuts the corner onto the true bearing
+    a = carrot(path, np.array([2.0, 1.0]), 1.0)
+    assert np.linalg.norm(a) == pytest.approx(1.0, abs=1e-6)
+    assert abs(np.arctan2(a[1], a[0]) - np.arctan2(1.0, 2.0)) < np.radians(3.0)
+
+
+def test_target_beyond_the_grid_adds_the_straight_line_from_the_border():
+    path = NavigationField().path(np.zeros((0, 2)), np.zeros(2), np.array([20.0, 0.0]),
+                                  R, 1.0, P)
+    assert np.max(np.abs(path.points[-1])) == pytest.approx(P.radius, abs=P.resolution)
+    assert path.length_to_go == pytest.approx(20.0, rel=0.02)
+
+
+def test_path_goes_through_a_gap_the_robot_fits_in():
+    gap = 2 * R + 0.25                               # 0.125 m either side
+    pts = np.vstack([wall([2.0, gap / 2], [2.0, 3.5]), wall([2.0, -gap / 2], [2.0, -3.5])])
+    path = NavigationField().path(pts, np.array([0.0, 0.3]), np.array([4.0, 0.0]), R, 1.0, P)
+    crossing = path.points[np.argmin(np.abs(path.points[:, 0] - 2.0))]
+    assert abs(crossing[1]) < gap / 2 - R + 0.05
+    assert path.length_to_go < 5.0
+
+
+def test_path_leaves_a_u_trap_through_its_opening():
+    # U open toward -x, robot inside, goal beyond the closed end
+    pts = np.vstack([wall([2.0, -1.5], [2.0, 1.5]), wall([0.0, 1.5], [2.0, 1.5]),
+                     wall([0.0, -1.5], [2.0, -1.5])])
+    start, goal = np.array([1.2, 0.0]), np.array([3.8, 0.0])
+    path = NavigationField().path(pts, start, goal, R, 1.0, P)
+    assert path.points[:, 0].min() < 0.0              # it goes out of the open end first
+    assert path.length_to_go > 2.0 * np.linalg.norm(goal - start)
+    a = carrot(path, goal, 1.0)
+    assert np.linalg.norm(a - start) == pytest.approx(1.0, abs=0.15)
+
+
+def test_hysteresis_keeps_the_route_when_the_alternatives_are_equal():
+    pts = wall([2.0, -1.0], [2.0, 1.0])              # symmetric wall across the way
+    goal = np.array([4.0, 0.0])
+
+    def side(path):
+        return np.sign(path.points[np.argmin(np.abs(path.points[:, 0] - 2.0)), 1])
+    # without history the nearer side wins
+    assert side(NavigationField().path(pts, np.array([0.0, 0.2]), goal, R, 1.0, P)) == 1
+    assert side(NavigationField().path(pts, np.array([0.0, -0.2]), goal, R, 1.0, P)) == -1
+    # with history a small drift to the other side does not flip the route
+    field = NavigationField()
+    assert side(field.path(pts, np.array([0.0, 0.2]), goal, R, 1.0, P)) == 1
+    assert side(field.path(pts, np.array([0.0, -0.2]), goal, R, 1.0, P)) == 1
+    field.forget()
+    assert side(field.path(pts, np.array([0.0, -0.2]), goal, R, 1.0, P)) == -1
+
+
+def test_robot_inside_an_inflated_obstacle_still_gets_a_way_out():
+    pts = wall([0.2, -1.0], [0.2, 1.0])
+    path = NavigationField().path(pts, np.zeros(2), np.array([-3.0, 0.0]), R, 1.0, P)
+    assert path.blocked_start
+    assert path.points[-1][0] < -1.0
+
+
+def test_memory_remembers_forgets_and_stays_bounded():
+    mem = ObstacleMemory()
+    a = mem.update(np.array([[1.0, 0.0]]), 0.0, np.zeros(2), 0.1, 10.0, 4.0)
+    assert len(a) == 1 and mem.learned == 1
+    b = mem.update(np.zeros((0, 2)), 5.0, np.zeros(2), 0.1, 10.0, 4.0)
+    np.testing.assert_allclose(b, [[1.0, 0.0]])      # out of view, still remembered
+    assert mem.learned == 0
+    c = mem.update(np.zeros((0, 2)), 10.5, np.zeros(2), 0.1, 10.0, 4.0)
+    assert len(c) == 0                               # older than memory_s
+    mem.update(np.array([[1.0, 0.0], [-2.0, -3.0]]), 11.0, np.zeros(2), 0.1, 10.0, 4.0)
+    d = mem.update(np.zeros((0, 2)), 11.5, np.array([20.0, 0.0]), 0.1, 10.0, 4.0)
+    assert len(d) == 0                               # far behind the robot: dropped
+    mem.update(np.array([[1.0, 0.0]]), 12.0, np.zeros(2), 0.1, 10.0, 4.0)
+    e = mem.update(np.zeros((0, 2)), 3.0, np.zeros(2), 0.1, 10.0, 4.0)
+    assert len(e) == 0                               # the clock went back: forget
+
+
+def test_memory_cells_keep_negative_coordinates():
+    mem = ObstacleMemory()
+    pts = np.array([[-3.2, -0.7], [2.1, -4.4], [-0.05, 0.05]])
+    out = mem.update(pts, 0.0, np.zeros(2), 0.1, 10.0, 8.0)
+    for p in pts:
+        assert np.min(np.linalg.norm(out - p, axis=1)) <= 0.0708
+
+
+@pytest.mark.parametrize('family,seed', [('u_trap', 2), ('narrow_gap', 5),
+                                         ('cluttered_forest', 3)])
+def test_hybrid_with_guidance_crosses_trap_worlds(params, family, seed):
+    world = generate(family, seed)
+    res = simulate(world, 'hybrid', params['planner'], params['dynamics'],
+                   params['detector'], SimulationSettings(max_time_s=250.0))
+    assert res.reached and not res.collided, res.status
+    assert res.min_clearance_m > 0.0
