@@ -82,6 +82,8 @@
       memory_s: 60.0
       # Cells along the previous path cost this fraction less, so that near-equal routes around an obstacle do not flip from cycle to cycle. [0 .. 0.9]
       hysteresis: 0.25
+      # The wavefront is recomputed this often (0: every cycle); in between the robot follows the stored path.  A new target or straying from the path replans at once, s. [0 .. 10]
+      replan_period: 0.5
     # Control loop rate, Hz. [0.5 .. 200]
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

@@ -101,6 +101,7 @@ class HybridPlanner:
         self._guide = NavigationField()
         self.memory = ObstacleMemory()
         self._last_to_go: Optional[float] = None
+        self._guide_last = None
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -111,6 +112,7 @@ class HybridPlanner:
         """Forget time-based history (the clock jumped back)."""
         self.vgm.reset_progress()
         self.memory.clear()
+        self._guide_last = None
 
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
@@ -124,6 +126,7 @@ class HybridPlanner:
         self.goal = goal
         self.vgm.set_goal(goal)
         self._guide.forget()
+        self._guide_last = None
 
     def plan(self, state: RobotState, cloud: np.ndarray, medium: str,
              limits: DynamicLimits, t: float) -> PlanResult:
@@ -168,10 +171,9 @@ class HybridPlanner:
         target = goal
         path = None
         if self.use_apf:
-            guide_xy = self._guide_points(cloud, q, t) if planar and cfg.guide.enabled \
-                else None
-            if guide_xy is not None:
-                path = self._guide_path(guide_xy, q, self.vgm.target_for(q, planar))
+            guide_on = planar and cfg.guide.enabled
+            if guide_on:
+                path = self._guide_follow(cloud, q, t, self.vgm.target_for(q, planar))
             forces, decision = self._field(q, goal, obstacles, t, planar, path)
             target = decision.target
             virtual = target.copy() if decision.virtual else None
@@ -182,8 +184,8 @@ class HybridPlanner:
                                   goal_distance=goal_dist, escapes=self.vgm.escapes)
             if decision.virtual:
                 status = ESCAPING
-            if guide_xy is not None and decision.counteracted:
-                path = self._guide_path(guide_xy, q, target)
+            if guide_on and decision.counteracted:
+                path = self._guide_follow(cloud, q, t, target, replan=True)
             if path is not None:
                 aim = carrot(path, target[:2], cfg.dwa.lookahead)
                 heading_target = target if np.allclose(aim, target[:2]) else \
@@ -223,11 +225,32 @@ class HybridPlanner:
             return cloud[keep, :2]
         return self.memory.update(cloud[keep, :2], t, q[:2], g.resolution, g.memory_s, reach)
 
-    def _guide_path(self, points_xy: np.ndarray, q: np.ndarray,
-                    target: np.ndarray) -> Optional[GuidePath]:
+    def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
+                      replan: bool = False) -> Optional[GuidePath]:
+        """
+        The wavefront path toward ``target``: replanned every ``guide.replan_period``.
+
+        In between, the stored path is followed from the robot's nearest point on it; a
+        new target, a clock jump or a robot more than two cells off the path replans at
+        once.
+        """
         cfg = self.config
-        return self._guide.path(points_xy, q[:2], target[:2], cfg.robot_radius,
-                                cfg.apf.rho0, cfg.guide, cfg.dwa.safety_margin)
+        g = cfg.guide
+        last = self._guide_last
+        if not replan and last is not None:
+            path, t_plan, aim = last
+            if t_plan <= t < t_plan + g.replan_period and \
+                    np.linalg.norm(aim - target[:2]) <= g.resolution:
+                follow = _remaining(path, q[:2], target[:2], 2.0 * g.resolution,
+                                    cfg.dwa.safety_margin)
+                if follow is not None:
+                    self.memory.learned = 0
+                    return follow
+        points = self._guide_points(cloud, q, t)
+        path = self._guide.path(points, q[:2], target[:2], cfg.robot_radius, cfg.apf.rho0, g,
+                                cfg.dwa.safety_margin)
+        self._guide_last = None if path is None else (path, t, target[:2].copy())
+        return path
 
     def _field(self, q: np.ndarray, goal: np.ndarray, obstacles: ObstacleSet, t: float,
                planar: bool, path: Optional[GuidePath] = None):
@@ -256,6 +279,20 @@ class HybridPlanner:
         if decision.counteracted and decision.virtual:
             forces = improved_forces(q, decision.target, goal, nearest, p, r)
         return forces, decision
+
+
+def _remaining(path: GuidePath, q_xy: np.ndarray, target_xy: np.ndarray, max_offset: float,
+               margin: float) -> Optional[GuidePath]:
+    """The rest of ``path`` from the robot's nearest point on it; None if it strayed."""
+    d = np.linalg.norm(path.points - q_xy[None, :], axis=1)
+    i = int(np.argmin(d))
+    if d[i] > max_offset:
+        return None
+    pts = np.vstack([q_xy[None, :], path.points[i + 1:]])
+    to_go = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+                  + np.linalg.norm(pts[-1] - target_xy))
+    blocked = bool(path.clearance_at(q_xy[None, :])[0] < margin)
+    return GuidePath(pts, to_go, blocked, path.clearance, path.origin, path.resolution)
 
 
 def _along(q: np.ndarray, force: np.ndarray, target: np.ndarray,

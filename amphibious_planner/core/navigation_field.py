@@ -27,6 +27,7 @@ length instead of the straight-line distance.  Under water the planner keeps the
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 from typing import Optional
 
@@ -50,6 +51,7 @@ class GuideParams:
     cost_weight: float = 2.0
     memory_s: float = 60.0
     hysteresis: float = 0.25
+    replan_period: float = 0.5
 
 
 @dataclass
@@ -74,17 +76,29 @@ class GuidePath:
         return out
 
 
+@lru_cache(maxsize=4)
 def _edges(n: int):
-    """Return (rows, cols, lengths in cells) of an n x n 8-connected grid, each edge once."""
+    """
+    Directed 8-connected edges of an n x n grid in CSR order (both directions).
+
+    :return: (rows, cols, lengths in cells, indptr of the n*n rows).
+    """
     idx = np.arange(n * n).reshape(n, n)
     rows, cols, lens = [], [], []
-    for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a = idx[max(0, -di):n - max(0, di), max(0, -dj):n - max(0, dj)]
-        b = idx[max(0, di):n + min(0, di) or None, max(0, dj):n + min(0, dj) or None]
-        rows.append(a.ravel())
-        cols.append(b.ravel())
-        lens.append(np.full(a.size, math.hypot(di, dj)))
-    return np.concatenate(rows), np.concatenate(cols), np.concatenate(lens)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            a = idx[max(0, -di):n - max(0, di), max(0, -dj):n - max(0, dj)]
+            b = idx[max(0, di):n + min(0, di) or None, max(0, dj):n + min(0, dj) or None]
+            rows.append(a.ravel())
+            cols.append(b.ravel())
+            lens.append(np.full(a.size, math.hypot(di, dj)))
+    rows, cols, lens = np.concatenate(rows), np.concatenate(cols), np.concatenate(lens)
+    order = np.lexsort((cols, rows))
+    rows, cols, lens = rows[order], cols[order], lens[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n * n))])
+    return rows, cols, lens, indptr
 
 
 class ObstacleMemory:
@@ -116,13 +130,26 @@ class ObstacleMemory:
         if self._res != res or (len(self.stamps) and t < self.stamps.max()):
             self.clear()
             self._res = res
-        ij = np.floor(np.asarray(points_xy, float) / res + 0.5).astype(np.int64)
-        new = (ij[:, 0] << 32) + (ij[:, 1] & 0xFFFFFFFF)
-        self.learned = int(np.count_nonzero(~np.isin(np.unique(new), self.keys)))
-        keys = np.concatenate([new, self.keys])
-        stamps = np.concatenate([np.full(len(new), float(t)), self.stamps])
-        keys, first = np.unique(keys, return_index=True)      # newest stamp comes first
-        stamps = stamps[first]
+        # Distinct cells by scattering into a window around the robot (no sort of N).
+        w = int(math.ceil(2.0 * reach / res)) + 1
+        c0 = np.floor(np.asarray(centre, float) / res + 0.5).astype(np.int64) - w
+        ij = np.floor(np.asarray(points_xy, float) / res + 0.5).astype(np.int64) - c0
+        ij = ij[((ij >= 0) & (ij <= 2 * w)).all(axis=1)]
+        hit = np.zeros((2 * w + 1, 2 * w + 1), dtype=bool)
+        hit[ij[:, 0], ij[:, 1]] = True
+        cells = np.argwhere(hit) + c0                   # row-major: already sorted
+        new = (cells[:, 0] << 32) + (cells[:, 1] & 0xFFFFFFFF)
+        keys, stamps = self.keys, self.stamps.copy()          # keys stay sorted
+        pos = np.minimum(np.searchsorted(keys, new), max(len(keys) - 1, 0))
+        seen = (keys[pos] == new) if len(keys) else np.zeros(len(new), dtype=bool)
+        stamps[pos[seen]] = float(t)
+        added = new[~seen]
+        self.learned = int(len(added))
+        if len(added):
+            keys = np.concatenate([keys, added])
+            stamps = np.concatenate([stamps, np.full(len(added), float(t))])
+            order = np.argsort(keys, kind='stable')
+            keys, stamps = keys[order], stamps[order]
         xy = _centres(keys, res)
         keep = (stamps >= t - memory_s) & \
             (np.abs(xy - np.asarray(centre, float)[None, :]) <= 2.0 * reach).all(axis=1)
@@ -141,7 +168,11 @@ def _centres(keys: np.ndarray, res: float) -> np.ndarray:
 
 
 class NavigationField:
-    """Builds the grid once per size and answers :meth:`path` queries; keeps no history."""
+    """
+    Answers :meth:`path` queries; the grid's edge structure is built once per size.
+
+    Its only memory is the previous path (for the hysteresis), dropped by :meth:`forget`.
+    """
 
     def __init__(self):
         self._n = -1
@@ -160,7 +191,7 @@ class NavigationField:
             self._edges = _edges(n)
             idx = np.arange(n * n).reshape(n, n)
             self._border = np.unique(np.concatenate(
-                [idx[0], idx[-1], idx[:, 0], idx[:, -1]]))
+                [idx[0], idx[-1], idx[:, 0], idx[:, -1]]))   # sorted
         return self._edges, self._border
 
     def path(self, points_xy: np.ndarray, start_xy: np.ndarray, target_xy: np.ndarray,
@@ -202,7 +233,7 @@ class NavigationField:
             cost[mask] *= 1.0 - p.hysteresis
         cost = (cost + BLOCKED_COST * (clearance < margin)).ravel()
 
-        (rows, cols, lens), border = self._grid(n)
+        (rows, cols, lens, indptr), border = self._grid(n)
         weights = res * lens * 0.5 * (cost[rows] + cost[cols])
         src = n * n
         tij = np.floor((np.asarray(target_xy, float) - origin) / res + 0.5).astype(np.int64)
@@ -213,11 +244,12 @@ class NavigationField:
             seeds = border
             centres = origin + res * np.stack([border // n, border % n], axis=1)
             seed_w = np.linalg.norm(centres - target_xy, axis=1) + 1e-9
+        # The source is the last row: the grid's CSR arrays plus one row, no re-sorting.
         graph = sparse.csr_matrix(
-            (np.concatenate([weights, seed_w]),
-             (np.concatenate([rows, np.full(len(seeds), src)]),
-              np.concatenate([cols, seeds]))), shape=(n * n + 1, n * n + 1))
-        dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
+            (np.concatenate([weights, seed_w]), np.concatenate([cols, seeds]),
+             np.concatenate([indptr, [indptr[-1] + len(seeds)]])),
+            shape=(n * n + 1, n * n + 1))
+        dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
         start = (n // 2) * n + n // 2
         if not math.isfinite(dist[start]):
             return None
@@ -248,17 +280,22 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarr
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     start = pts[0]
-    if path.clearance is not None:
+    if path.clearance is not None and len(pts) > 1:
         path_c = np.minimum.accumulate(path.clearance_at(pts))
         stride = max(1, len(pts) // 30)
-        for k in sorted(set(range(len(pts) - 1, 0, -stride)) | {1}, reverse=True):
-            d = float(np.linalg.norm(pts[k] - start))
-            m = max(2, int(np.ceil(d / (0.5 * path.resolution))) + 1)
-            line = start + np.linspace(0.0, 1.0, m)[1:, None] * (pts[k] - start)
-            if path.clearance_at(line).min() >= path_c[k] - 1e-9:
-                if d <= lookahead:
-                    return pts[k].copy()
-                return start + (lookahead / d) * (pts[k] - start)
+        ks = np.array(sorted(set(range(len(pts) - 1, 0, -stride)) | {1}, reverse=True))
+        d = np.linalg.norm(pts[ks] - start, axis=1)
+        m = max(2, int(np.ceil(d.max() / (0.5 * path.resolution))) + 1)
+        f = np.linspace(0.0, 1.0, m)[1:]
+        lines = start + f[None, :, None] * (pts[ks] - start)[:, None, :]
+        line_c = path.clearance_at(lines.reshape(-1, 2)).reshape(len(ks), m - 1).min(axis=1)
+        visible = np.flatnonzero(line_c >= path_c[ks] - 1e-9)
+        if len(visible):
+            j = visible[0]
+            k = ks[j]
+            if d[j] <= lookahead:
+                return pts[k].copy()
+            return start + (lookahead / d[j]) * (pts[k] - start)
     if cum[-1] <= lookahead:
         return pts[-1].copy()
     k = int(np.searchsorted(cum, lookahead))

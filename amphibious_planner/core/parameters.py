@@ -159,6 +159,10 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
     _f('guide.hysteresis', 0.25, 0.0, 0.9,
        'Cells along the previous path cost this fraction less, so that near-equal routes '
        'around an obstacle do not flip from cycle to cycle.'),
+    _f('guide.replan_period', 0.5, 0.0, 10.0,
+       'The wavefront is recomputed this often (0: every cycle); in between the robot '
+       'follows the stored path.  A new target or straying from the path replans at '
+       'once, s.'),
 )
 
 PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + (

@@ -45,7 +45,9 @@ SAMPLING = {  # rollouts -> (v, w, vz) samples
     'land': {100: (10, 10, 1), 400: (20, 20, 1), 2000: (40, 50, 1)},
     'water': {100: (5, 5, 4), 400: (10, 10, 4), 2000: (20, 20, 5)},
 }
-REFERENCE_BUDGET = 1.5e8        # K x T x M distance evaluations per reference step
+REFERENCE_BUDGET = 1.5e8
+#: Timed planner cycles per repetition (0.5 s of control at 10 Hz).
+CYCLES_PER_REP = 5        # K x T x M distance evaluations per reference step
 
 
 def build_parser() -> ArgumentParser:
@@ -56,7 +58,8 @@ def build_parser() -> ArgumentParser:
     p.add_argument('--quick', action='store_true', help='a preset that ends within a minute')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--out', default='bench_out', help='folder for CSV and PNG output')
-    p.add_argument('--reps', type=int, default=None, help='step: timed calls per configuration')
+    p.add_argument('--reps', type=int, default=None,
+                   help='step: repetitions per configuration, each timing 5 consecutive cycles')
     p.add_argument('--per-family', type=int, default=None,
                    help='quality: worlds per family (default 50, --quick 1)')
     p.add_argument('--barn', type=int, default=None,
@@ -153,9 +156,12 @@ def run_step(quick: bool, reps: Optional[int], quiet: bool) -> Dict:
             goal = np.array([6.0 * np.cos(r), 6.0 * np.sin(r), 0.0 if planar else -0.5])
             planner = HybridPlanner(cfg)
             planner.set_goal(goal)
-            t0 = time.perf_counter()
-            planner.plan(state, cloud, medium, lim, 0.0)
-            times.append(1e3 * (time.perf_counter() - t0))
+            for c in range(CYCLES_PER_REP):
+                # consecutive cycles, as the node runs them (land: one wavefront replan
+                # per guide.replan_period, the other cycles follow the stored path)
+                t0 = time.perf_counter()
+                planner.plan(state, cloud, medium, lim, c * cfg.control_period)
+                times.append(1e3 * (time.perf_counter() - t0))
             # the dynamic window alone, on the very inputs the reference gets
             pts = flatten_to_plane(cloud, 0.0, cfg.land_height_band) if planar else cloud
             obs = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
