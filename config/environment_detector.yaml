@@ -13,3 +13,5 @@
     debounce_s: 0.5
     # Time constant of the depth low-pass filter, s. [0 .. 60]
     filter_tau_s: 0.2
+    # Running median over this many readings before the low-pass: removes isolated spikes (1 = off). [1 .. 101]
+    median_window: 5

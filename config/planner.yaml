@@ -94,3 +94,7 @@
     voxel_size: 0.05
     # On land, obstacle points within this height of the robot are obstacles, m. [0 .. 10]
     land_height_band: 0.5
+    # A goal inside an obstacle (or, on land, enclosed) for this long is reported goal_unreachable and the robot stops until a new goal, s. [0.1 .. 600]
+    unreachable_after_s: 5.0
+    # No 0.1 m gain toward the goal for this long: goal_unreachable, s. [1 .. 86400]
+    no_progress_timeout_s: 300.0

@@ -25,6 +25,8 @@ def planner_config(values: Mapping[str, Any]) -> PlannerConfig:
                          goal_tolerance=float(values['goal_tolerance']),
                          voxel_size=float(values['voxel_size']),
                          land_height_band=float(values['land_height_band']),
+                         unreachable_after_s=float(values['unreachable_after_s']),
+                         no_progress_timeout_s=float(values['no_progress_timeout_s']),
                          control_period=1.0 / float(values['control_rate']))
 
 

@@ -54,6 +54,8 @@ class PlannerConfig:
     voxel_size: float = 0.05
     land_height_band: float = 0.5
     control_period: float = 0.1
+    unreachable_after_s: float = 5.0
+    no_progress_timeout_s: float = 300.0
 
     def crop_radius(self, limits: DynamicLimits) -> float:
         """Obstacles beyond this distance cannot affect the APF or any rollout, m."""
@@ -95,6 +97,10 @@ class HybridPlanner:
         self.use_apf = use_apf
         self.goal: Optional[np.ndarray] = None
         self.goal_done = False
+        self.unreachable: Optional[str] = None      # why the goal was given up
+        self._blocked_since: Optional[float] = None
+        self._best_goal_dist = np.inf
+        self._best_t: Optional[float] = None
         self.vgm = VirtualGoalManager(config.apf)
         self._travelled = 0.0
         self._last_q: Optional[np.ndarray] = None
@@ -112,6 +118,8 @@ class HybridPlanner:
         """Forget time-based history (the clock jumped back)."""
         self.vgm.reset_progress()
         self.memory.clear()
+        self._blocked_since = None
+        self._best_t = None
         self._guide_last = None
 
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
@@ -127,6 +135,10 @@ class HybridPlanner:
         self.vgm.set_goal(goal)
         self._guide.forget()
         self._guide_last = None
+        self.unreachable = None
+        self._blocked_since = None
+        self._best_goal_dist = np.inf
+        self._best_t = None
 
     def plan(self, state: RobotState, cloud: np.ndarray, medium: str,
              limits: DynamicLimits, t: float) -> PlanResult:
@@ -152,6 +164,8 @@ class HybridPlanner:
             # robot comes to rest must not restart the approach.
             self.goal_done = True
             return PlanResult(zero, GOAL_REACHED, medium, goal_distance=goal_dist)
+        if self.unreachable is not None:
+            return PlanResult(zero, UNREACHABLE, medium, goal_distance=goal_dist)
 
         if self._last_q is not None:
             self._travelled += float(np.linalg.norm(q - self._last_q))
@@ -178,6 +192,9 @@ class HybridPlanner:
             target = decision.target
             virtual = target.copy() if decision.virtual else None
             if decision.exhausted:
+                self.unreachable = 'every virtual goal used'
+            if decision.exhausted or self._give_up(q, goal, goal_dist, cloud, planar, path,
+                                                   virtual is None, t):
                 return PlanResult(zero, UNREACHABLE, medium, target=target, forces=forces,
                                   obstacle_points=len(obstacles),
                                   obstacle_count=obstacles.obstacle_count,
@@ -213,6 +230,47 @@ class HybridPlanner:
                           forces=forces, window=result, obstacle_points=len(obstacles),
                           obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
                           escapes=self.vgm.escapes, guide_path=path)
+
+    def _give_up(self, q: np.ndarray, goal: np.ndarray, goal_dist: float, cloud: np.ndarray,
+                 planar: bool, path: Optional[GuidePath], to_goal: bool, t: float) -> bool:
+        """
+        Decide that the goal is unreachable (latched until a new goal); sets the reason.
+
+        * the goal is within the robot radius of an obstacle point (the robot cannot stand
+          there), or on land the wavefront toward the real goal can reach it only through
+          cells where the robot would touch (enclosed), continuously for
+          ``unreachable_after_s``;
+        * or the distance to the goal has not improved by 0.1 m for
+          ``no_progress_timeout_s`` (any trap the above cannot see).
+        """
+        cfg = self.config
+        if self._best_t is None or t < self._best_t or goal_dist < self._best_goal_dist - 0.1:
+            self._best_goal_dist, self._best_t = min(goal_dist, self._best_goal_dist), t
+        elif t - self._best_t >= cfg.no_progress_timeout_s:
+            self.unreachable = (f'no progress toward the goal for '
+                                f'{cfg.no_progress_timeout_s:.0f} s')
+            return True
+        blocked = _goal_occupied(cloud, goal, cfg.robot_radius,
+                                 cfg.land_height_band if planar else None)
+        if not blocked and path is not None and to_goal and \
+                np.linalg.norm(path.points[-1] - goal[:2]) < path.resolution:
+            # Cells next to the goal are the exact test's business (grid quantisation
+            # must not turn a goal beside an obstacle into an unreachable one).
+            pts = path.points[np.linalg.norm(path.points - goal[None, :2], axis=1)
+                              > cfg.goal_tolerance + 2.0 * path.resolution]
+            c = path.clearance_at(pts) < cfg.dwa.safety_margin
+            first_free = int(np.argmin(c)) if (~c).any() else len(c)
+            blocked = bool(c[first_free:].any())
+        if not blocked:
+            self._blocked_since = None
+            return False
+        if self._blocked_since is None or t < self._blocked_since:
+            self._blocked_since = t
+        if t - self._blocked_since >= cfg.unreachable_after_s:
+            self.unreachable = ('the goal is inside an obstacle or enclosed (seen for '
+                                f'{cfg.unreachable_after_s:.1f} s)')
+            return True
+        return False
 
     def _guide_points(self, cloud: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
         """Land view for the wavefront grid: the cloud in the band plus the memory, (M, 2)."""
@@ -279,6 +337,20 @@ class HybridPlanner:
         if decision.counteracted and decision.virtual:
             forces = improved_forces(q, decision.target, goal, nearest, p, r)
         return forces, decision
+
+
+def _goal_occupied(cloud: np.ndarray, goal: np.ndarray, radius: float,
+                   band: Optional[float]) -> bool:
+    """True when an obstacle point lies within ``radius`` of the goal (in the plane on land)."""
+    d = cloud - goal[None, :]
+    near = (np.abs(d[:, 0]) < radius) & (np.abs(d[:, 1]) < radius)
+    near &= (np.abs(d[:, 2]) <= band) if band is not None else (np.abs(d[:, 2]) < radius)
+    if not near.any():
+        return False
+    d = d[near]
+    if band is not None:
+        d = d[:, :2]
+    return bool((np.einsum('ij,ij->i', d, d) < radius * radius).any())
 
 
 def _remaining(path: GuidePath, q_xy: np.ndarray, target_xy: np.ndarray, max_offset: float,

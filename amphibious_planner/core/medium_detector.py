@@ -2,8 +2,10 @@
 Medium from pressure: land, water or unknown, with filtering, hysteresis and debounce.
 
 First link of the amphibious chain (paper, Figure 6: "before the environment is confirmed
-the robot is in a static state"): pressure -> depth -> low-pass -> hysteresis band ->
-debounce -> medium.  Depth is (p - p_atm) / (rho g).  The medium is ``unknown`` until the
+the robot is in a static state"): pressure -> depth -> running median (spikes) ->
+low-pass (noise) -> hysteresis band -> debounce -> medium.  The median over the last
+``median_window`` readings removes isolated spikes of any size (a 1 MPa glitch would
+otherwise hold the low-pass past the threshold for longer than the debounce).  Depth is (p - p_atm) / (rho g).  The medium is ``unknown`` until the
 first decision, which needs ``debounce_s`` of consistent readings; afterwards it changes
 only when the filtered depth has been past the far threshold of the band for
 ``debounce_s``, so noise around either threshold never flips it.
@@ -11,7 +13,7 @@ only when the filtered depth has been past the far threshold of the band for
 
 from dataclasses import dataclass
 import math
-from typing import Optional
+from typing import List, Optional
 
 from .world import GRAVITY
 
@@ -30,6 +32,7 @@ class DetectorParams:
     exit_water_depth: float = 0.05
     debounce_s: float = 0.5
     filter_tau_s: float = 0.2
+    median_window: int = 5
 
     def problems(self) -> Optional[str]:
         """Return why these parameters are unusable, or None."""
@@ -52,6 +55,7 @@ class MediumDetector:
         self._last_t: Optional[float] = None
         self._candidate: Optional[str] = None
         self._candidate_since = 0.0
+        self._recent: List[float] = []
         self.switches = 0
 
     @property
@@ -87,6 +91,10 @@ class MediumDetector:
         if not (math.isfinite(pressure) and math.isfinite(t)):
             return self._medium
         raw = (pressure - p.atmospheric_pressure) / (p.water_density * GRAVITY)
+        if self._last_t is not None and t < self._last_t:
+            self._recent = []
+        self._recent = (self._recent + [raw])[-max(1, p.median_window):]
+        raw = sorted(self._recent)[len(self._recent) // 2]
         if self._depth is None or self._last_t is None or t < self._last_t:
             self._depth = raw
             self._candidate = None

@@ -173,6 +173,11 @@ PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + (
        'Obstacle clouds are reduced to one point per voxel of this size, m.'),
     _f('land_height_band', 0.5, 0.0, 10.0,
        'On land, obstacle points within this height of the robot are obstacles, m.'),
+    _f('unreachable_after_s', 5.0, 0.1, 600.0,
+       'A goal inside an obstacle (or, on land, enclosed) for this long is reported '
+       'goal_unreachable and the robot stops until a new goal, s.'),
+    _f('no_progress_timeout_s', 300.0, 1.0, 86400.0,
+       'No 0.1 m gain toward the goal for this long: goal_unreachable, s.'),
 )
 
 # ----------------------------------------------------------------------------- dynamics
@@ -232,6 +237,9 @@ DETECTOR_SPECS: Tuple[ParamSpec, ...] = (
     _f('debounce_s', 0.5, 0.0, 60.0,
        'A new medium must hold this long before it is reported, s.'),
     _f('filter_tau_s', 0.2, 0.0, 60.0, 'Time constant of the depth low-pass filter, s.'),
+    _i('median_window', 5, 1, 101,
+       'Running median over this many readings before the low-pass: removes isolated '
+       'spikes (1 = off).'),
 )
 
 SPECS_BY_SECTION = {

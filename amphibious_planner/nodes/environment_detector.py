@@ -96,6 +96,8 @@ class EnvironmentDetector(Node):
             st.level = DiagnosticStatus.WARN
             st.message = ('no pressure reading yet' if age is None else
                           f'pressure stale ({age:.2f} s), keeping {self._detector.medium}')
+            if age is not None:
+                self.get_logger().warning(st.message, throttle_duration_sec=5.0)
         else:
             st.level = DiagnosticStatus.OK
             st.message = self._detector.medium

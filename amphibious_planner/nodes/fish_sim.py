@@ -61,6 +61,12 @@ NODE_SPECS = LIMIT_SPECS + (
               'Fault injection: false stops odometry (the fish keeps moving).'),
     bool_spec('publish_obstacles', True,
               'Fault injection: false stops the obstacle cloud.'),
+    bool_spec('publish_pressure', True,
+              'Fault injection: false stops the pressure sensor.'),
+    float_spec('pressure_spike_probability', 0.0, 0.0, 1.0,
+               'Fault injection: chance that a pressure reading is a spike.'),
+    float_spec('pressure_spike_pa', 20000.0, 0.0, 1e7,
+               'Fault injection: spike size (random sign), Pa.'),
 )
 
 
@@ -152,10 +158,14 @@ class FishSim(Node):
             sigma = self.get_parameter('pressure_noise_std').value
             if sigma > 0.0:
                 p += float(self._rng.normal(0.0, sigma))
+            if self._rng.random() < self.get_parameter('pressure_spike_probability').value:
+                p += float(self._rng.choice([-1.0, 1.0])) * \
+                    self.get_parameter('pressure_spike_pa').value
             msg = FluidPressure(fluid_pressure=p, variance=sigma * sigma)
             msg.header.stamp = stamp
             msg.header.frame_id = base
-            self._pressure.publish(msg)
+            if self.get_parameter('publish_pressure').value:
+                self._pressure.publish(msg)
         if self.sim_time + 1e-9 >= self._next_obstacles:
             self._next_obstacles += 1.0 / self.get_parameter('obstacle_rate').value
             pts = self._sensor.sense(s.position)
