@@ -280,11 +280,16 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarr
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     start = pts[0]
+    ks = np.zeros(0, dtype=np.int64)
     if path.clearance is not None and len(pts) > 1:
         path_c = np.minimum.accumulate(path.clearance_at(pts))
         stride = max(1, len(pts) // 30)
         ks = np.array(sorted(set(range(len(pts) - 1, 0, -stride)) | {1}, reverse=True))
         d = np.linalg.norm(pts[ks] - start, axis=1)
+        # only aims inside the grid (the target may be kilometres away)
+        inside = d <= 1.5 * path.resolution * (path.clearance.shape[0] // 2 + 1)
+        ks, d = ks[inside], d[inside]
+    if path.clearance is not None and len(ks):
         m = max(2, int(np.ceil(d.max() / (0.5 * path.resolution))) + 1)
         f = np.linspace(0.0, 1.0, m)[1:]
         lines = start + f[None, :, None] * (pts[ks] - start)[:, None, :]

@@ -22,6 +22,13 @@ class Rejected(ValueError):
     """A message that cannot be used; the text says why."""
 
 
+#: Coordinates beyond this (m) are not a robot's or an obstacle's position in any real
+#: odometry frame; they are rejected (poses) or dropped (points) like non-finite ones.
+MAX_COORD = 1e6
+#: Speeds beyond this (m/s, rad/s) in odometry are rejected.
+MAX_RATE = 1e3
+
+
 # ----------------------------------------------------------------------------- time
 def sec_to_stamp(t: float) -> Time:
     """Return seconds as a builtin_interfaces/Time (clamped at 0)."""
@@ -59,6 +66,8 @@ def pose_to_array(pose: Pose) -> Tuple[np.ndarray, np.ndarray]:
     p = np.array([pose.position.x, pose.position.y, pose.position.z], dtype=float)
     if not np.all(np.isfinite(p)):
         raise Rejected(f'non-finite position {p.tolist()}')
+    if np.any(np.abs(p) > MAX_COORD):
+        raise Rejected(f'position {p.tolist()} beyond {MAX_COORD:g} m')
     o = pose.orientation
     return p, quaternion_to_matrix(o.x, o.y, o.z, o.w)
 
@@ -75,6 +84,8 @@ def odom_to_state(msg: Odometry) -> Tuple[RobotState, np.ndarray]:
     vel = np.array([lin.x, lin.z, ang.z], dtype=float)
     if not np.all(np.isfinite(vel)):
         raise Rejected(f'non-finite twist {vel.tolist()}')
+    if np.any(np.abs(vel) > MAX_RATE):
+        raise Rejected(f'twist {vel.tolist()} beyond {MAX_RATE:g}')
     return RobotState(position, yaw_of(rot), float(lin.x), float(ang.z), float(lin.z)), rot
 
 
@@ -146,7 +157,7 @@ def cloud_to_points(msg: PointCloud2) -> np.ndarray:
     out = np.empty((n, 3))
     for k, off in enumerate(offsets):
         out[:, k] = pts[:, off:off + 4].copy().view(dtype).reshape(n)
-    return out[np.isfinite(out).all(axis=1)]
+    return out[(np.abs(out) <= MAX_COORD).all(axis=1)]     # drops NaN and inf too
 
 
 def points_to_cloud(points: np.ndarray, stamp: Time, frame: str) -> PointCloud2:
@@ -183,7 +194,7 @@ def scan_to_points(msg: LaserScan) -> np.ndarray:
         raise Rejected(f'range limits [{lo}, {hi}] unusable')
     r = np.asarray(msg.ranges, dtype=float)
     ang = a0 + inc * np.arange(len(r))
-    ok = np.isfinite(r) & (r >= lo) & (r <= hi)
+    ok = np.isfinite(r) & (r >= lo) & (r <= hi) & (r <= MAX_COORD)
     r, ang = r[ok], ang[ok]
     return np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros_like(r)], axis=1)
 

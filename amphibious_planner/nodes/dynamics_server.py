@@ -9,11 +9,13 @@ new medium's set over ``transition_steps`` control periods
 parameter change, so other nodes follow it through ``/parameter_events`` and
 ``ros2 param get /dynamics_server active.max_speed`` works.  Sets that are invalid as a
 whole (max < min, negative limits, a speed without the acceleration to reach it) are
-rejected with a reason and the previous set is kept.
+rejected with a reason and the previous set is kept.  A ``medium`` message that is none of
+land / water / unknown is rejected (logged, counted in ``diagnostics``).
 """
 
 from typing import Dict, List
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -57,9 +59,12 @@ class DynamicsServer(Node):
             raise SystemExit(f'dynamics_server: invalid parameters: {problem}')
         self._blender = LimitBlender(medium_limits(values), values['transition_steps'])
         self._medium = 'unknown'
+        self.rejected = 0
+        self._diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._publish_active()
         self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
         self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_timer)
+        self.create_timer(1.0, self._on_diagnostics)
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -94,7 +99,11 @@ class DynamicsServer(Node):
     def _on_medium(self, msg: String) -> None:
         medium = msg.data
         if medium not in MEDIA:
-            return              # 'unknown' (or garbage) keeps the current set
+            if medium != 'unknown':
+                self.rejected += 1
+                self.get_logger().warning(f'rejected medium {medium[:40]!r}',
+                                          throttle_duration_sec=1.0)
+            return              # 'unknown' keeps the current set
         if self._medium == 'unknown':
             # First decision: nothing was moving yet, take the set at once.
             values = snapshot(self, DYNAMICS_SPECS)
@@ -110,6 +119,20 @@ class DynamicsServer(Node):
         if self._blender.blending:
             self._blender.step()
             self._publish_active()
+
+    def _on_diagnostics(self) -> None:
+        active = self._blender.active
+        st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: limits',
+                              hardware_id='dynamics', level=DiagnosticStatus.OK,
+                              message=f'{self._medium} (blend {self._blender.progress:.2f})')
+        st.values = [KeyValue(key='medium', value=self._medium),
+                     KeyValue(key='blend_progress', value=f'{self._blender.progress:.3f}'),
+                     KeyValue(key='rejected_messages', value=str(self.rejected))] + \
+            [KeyValue(key=f'active_{k}', value=f'{getattr(active, k):.4f}')
+             for k in LIMIT_FIELDS]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag.publish(arr)
 
     def _publish_active(self) -> None:
         active = self._blender.active

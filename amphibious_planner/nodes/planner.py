@@ -103,7 +103,8 @@ class Planner(Node):
         self._limit_values: Dict[str, float] = {}
         self._limits_rx: Optional[float] = None
         self._last_cycle_t: Optional[float] = None
-        self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0}
+        self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0,
+                         'limits': 0}
         self.errors = 0
         self.cycles = 0
         self._cycle_ms = 0.0
@@ -229,7 +230,7 @@ class Planner(Node):
 
     def _on_medium(self, msg: String) -> None:
         if msg.data not in ('land', 'water', 'unknown'):
-            self._reject('medium', f'unknown medium {msg.data!r}')
+            self._reject('medium', f'unknown medium {msg.data[:40]!r}')
             return
         if msg.data != self._medium:
             self.get_logger().info(f'medium: {msg.data}')
@@ -283,8 +284,7 @@ class Planner(Node):
         limits = DynamicLimits.from_mapping(values, 'active.')
         problem = limits.problems()
         if problem:
-            self.get_logger().warning(f'ignoring invalid active limits: {problem}',
-                                      throttle_duration_sec=1.0)
+            self._reject('limits', f'invalid active limits ({problem}); keeping the last')
             return
         self._limit_values = dict(values)
         self._limits = limits
