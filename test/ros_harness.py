@@ -63,13 +63,28 @@ class Processes:
 
     def start(self, name: str, argv: List[str], log_dir: str) -> subprocess.Popen:
         log = os.path.join(log_dir, f'{name}.log')
+        restart = name in self.procs
         self.logs[name] = log
-        fh = open(log, 'wb')
+        self.argv = getattr(self, 'argv', {})
+        self.argv[name] = (argv, log_dir)
+        fh = open(log, 'ab' if restart else 'wb')
         p = subprocess.Popen(argv, env=self.env, stdout=fh, stderr=subprocess.STDOUT,
                              start_new_session=True)
         fh.close()
         self.procs[name] = p
         return p
+
+    def kill(self, name: str, sig: int = signal.SIGKILL, timeout: float = 5.0) -> int:
+        """Send ``sig`` to one child (its whole session) and wait for it to end."""
+        p = self.procs[name]
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.pid, sig)
+        return p.wait(timeout=timeout)
+
+    def restart(self, name: str) -> subprocess.Popen:
+        """Start ``name`` again with the same command line (log appended)."""
+        argv, log_dir = self.argv[name]
+        return self.start(name, argv, log_dir)
 
     def alive(self) -> Dict[str, Optional[int]]:
         return {n: p.poll() for n, p in self.procs.items()}

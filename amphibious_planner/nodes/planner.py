@@ -55,7 +55,9 @@ NODE_SPECS = PLANNER_SPECS + (
     string_spec('dynamics_server', 'dynamics_server',
                 'Name of the dynamics server node (relative names resolve in this '
                 "node's namespace).", read_only=True),
-    float_spec('odom_timeout', 0.5, 0.01, 60.0, 'Odometry older than this stops the robot, s.'),
+    float_spec('odom_timeout', 0.25, 0.01, 60.0,
+               'Odometry older than this stops the robot at the next control period (0.25 s '
+               '= 2.5 periods at 10 Hz: one late message is tolerated, two are not), s.'),
     float_spec('obstacle_timeout', 1.0, 0.01, 60.0,
                'Obstacle data older than this stops the robot when expect_obstacles, s.'),
     bool_spec('expect_obstacles', True,
@@ -63,9 +65,10 @@ NODE_SPECS = PLANNER_SPECS + (
     bool_spec('publish_markers', True, 'Publish planner/markers every cycle.'),
     bool_spec('cycle_on_odometry', True,
               'True: each odometry message runs one cycle at once (odometry-to-command '
-              'latency = compute time; at most one cycle per half control period), the '
-              'timer only stops the robot when odometry is stale.  False: cycles run on '
-              'the control_rate timer.', read_only=True),
+              'latency = compute time; a message less than 0.75 control periods after the '
+              'last cycle is only cached, so fast odometry does not multiply the cycles), '
+              'the timer only stops the robot when odometry is stale.  False: cycles run '
+              'on the control_rate timer.', read_only=True),
 )
 _PLANNER = {s.name for s in PLANNER_SPECS}
 
@@ -103,6 +106,7 @@ class Planner(Node):
         self._limit_values: Dict[str, float] = {}
         self._limits_rx: Optional[float] = None
         self._last_cycle_t: Optional[float] = None
+        self._last_odom_cycle_t: Optional[float] = None
         self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0,
                          'limits': 0}
         self.errors = 0
@@ -186,8 +190,9 @@ class Planner(Node):
         self._odom.stamp = self._now()
         if self._on_odometry:
             last = self._last_cycle_t
-            if last is None or self._odom.stamp - last >= 0.5 * self._period or \
+            if last is None or self._odom.stamp - last >= 0.75 * self._period or \
                     self._odom.stamp < last:
+                self._last_odom_cycle_t = self._odom.stamp
                 self._cycle()
 
     def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
@@ -311,9 +316,10 @@ class Planner(Node):
         return None
 
     def _on_timer(self) -> None:
-        if self._on_odometry and self._last_cycle_t is not None:
+        last = self._last_odom_cycle_t
+        if self._on_odometry and last is not None:
             now = self._now()
-            if now >= self._last_cycle_t and now - self._last_cycle_t < 1.5 * self._period:
+            if last <= now < last + 1.5 * self._period:
                 return          # odometry is driving the cycles
         self._cycle()
 

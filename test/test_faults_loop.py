@@ -1,0 +1,131 @@
+"""
+Faults in the closed loop: separate processes over DDS, sim time (issue: robustness).
+
+Noisy and spiking pressure, a lost pressure sensor, the planner killed and restarted, the
+dynamics server killed and back, the simulator restarted (its clock jumps back).
+"""
+
+import math
+import signal
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from loop_harness import LIMIT_KEYS, loop_context, Recorder, run_until, within
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+GOAL = (12.0, 4.0, -1.5)
+
+
+@pytest.fixture
+def loop(tmp_path):
+    yield from loop_context(tmp_path)
+
+
+def finite_and_within(rec, t_from=-math.inf):
+    """Every command after ``t_from`` is finite and inside a limit set the server sent."""
+    sets = [lm for (_, lm) in rec.limits if len(lm) == len(LIMIT_KEYS)]
+    n = 0
+    for (t, c, lim, medium, _) in rec.cmds:
+        if t < t_from:
+            continue
+        v = [c.linear.x, c.linear.y, c.linear.z, c.angular.x, c.angular.y, c.angular.z]
+        assert all(math.isfinite(x) for x in v), v
+        if len(lim) == len(LIMIT_KEYS):
+            assert any(within(c, s, medium) for s in [lim] + sets), (t, c, lim)
+        n += 1
+    return n
+
+
+def test_noisy_spiking_pressure_no_chatter_then_sensor_loss_keeps_medium(loop):
+    ros, start = loop
+    procs = start(fish_args=['-p', 'pressure_noise_std:=300.0',
+                             '-p', 'pressure_spike_probability:=0.05',
+                             '-p', 'pressure_spike_pa:=50000.0'])
+    rec = Recorder(ros, '', GOAL)
+    assert run_until(ros, rec, procs, lambda: 'goal_reached' in rec.statuses, 150), \
+        (rec.statuses[-5:], procs.tail('environment_detector'))
+    assert [m for m in rec.media if m != 'unknown'] == ['land', 'water'], rec.media
+    assert rec.truth['collisions'] == '0'
+    assert finite_and_within(rec) > 300
+    # the sensor goes silent: the medium is kept, the detector warns
+    client = AsyncParameterClient(rec.node, 'fish_sim')
+    assert client.wait_for_services(timeout_sec=10.0)
+    fut = client.set_parameters([Parameter('publish_pressure', Parameter.Type.BOOL, False)])
+    assert ros.spin_until(fut.done, timeout=5.0)
+    n_media = len(rec.media)
+    assert ros.spin_until(lambda: rec.diag.get('medium', (0, b'\x00'))[1] ==
+                          DiagnosticStatus.WARN, timeout=10.0)
+    assert 'pressure stale' in rec.diag['medium'][2] and 'keeping water' in rec.diag['medium'][2]
+    ros.spin_for(1.0)
+    assert len(rec.media) == n_media
+    assert 'pressure stale' in procs.tail('environment_detector', 200)
+
+
+def test_planner_and_dynamics_server_restarts(loop):
+    ros, start = loop
+    procs = start()
+    rec = Recorder(ros, '', GOAL)
+    assert run_until(ros, rec, procs, lambda: rec.statuses[-3:] == ['tracking'] * 3 and
+                     rec.now() > 10.0, 90)
+    # planner killed mid-run and started again: it picks up the latched medium and the
+    # server's active limits and goes on (the recorder re-sends the goal on no_goal)
+    procs.kill('planner', signal.SIGKILL)
+    n_status, n_media = len(rec.statuses), len(rec.media)
+    procs.restart('planner')
+    assert run_until(ros, rec, procs, lambda: rec.statuses[n_status:][-3:] == ['tracking'] * 3,
+                     60), procs.tail('planner')
+    t_back = rec.now()
+    assert run_until(ros, rec, procs, lambda: any(
+        t > t_back and c.linear.x > 0.0 for (t, c, _, _, _) in rec.cmds), 30)
+    assert len(rec.media) == n_media            # nobody re-sent the medium: it was latched
+    assert 'no_dynamic_limits' in rec.statuses[n_status:] or \
+        rec.statuses[n_status:].count('tracking') > 0
+
+    # dynamics server killed: the planner keeps its last limits and warns
+    procs.kill('dynamics_server', signal.SIGKILL)
+    t_kill = rec.now()
+    assert run_until(ros, rec, procs, lambda: 'keeping the last limits' in
+                     procs.tail('planner', 50), 40, may_be_down=('dynamics_server',)), \
+        procs.tail('planner')
+    moving = [c for (t, c, _, _, _) in rec.cmds if t > t_kill and c.linear.x > 0.0]
+    assert moving and all(c.linear.x <= 0.13 + 1e-9 for c in moving)
+    # the server returns: the planner follows it again (slower sets are obeyed)
+    procs.restart('dynamics_server')
+    client = AsyncParameterClient(rec.node, 'dynamics_server')
+    assert client.wait_for_services(timeout_sec=20.0)
+    fut = client.set_parameters([Parameter(f'{m}.max_speed', Parameter.Type.DOUBLE, 0.06)
+                                 for m in ('land', 'water')])
+    assert ros.spin_until(fut.done, timeout=5.0)
+    assert all(r.successful for r in fut.result().results)
+    assert ros.spin_until(lambda: rec.active.get('max_speed', 1.0) <= 0.06 + 1e-9,
+                          timeout=20.0)
+    t_slow = rec.now()
+    ros.spin_for(6.0)
+    after = [c for (t, c, _, _, _) in rec.cmds if t > t_slow + 1.0]
+    assert after and max(c.linear.x for c in after) <= 0.06 + 1e-9
+    assert any(c.linear.x > 0.0 for c in after)
+    assert rec.truth['collisions'] == '0'
+    assert finite_and_within(rec) > 100
+
+
+def test_simulator_restart_clock_jumps_back(loop):
+    ros, start = loop
+    procs = start()
+    rec = Recorder(ros, '', GOAL)
+    assert run_until(ros, rec, procs, lambda: rec.now() > 20.0 and
+                     rec.statuses[-1:] == ['tracking'], 90)
+    procs.kill('fish_sim', signal.SIGINT)
+    procs.restart('fish_sim')
+    # sim time starts again from zero
+    assert ros.spin_until(lambda: 0.0 < rec.now() < 15.0, timeout=30.0)
+    t0 = rec.now()
+    n_before = len(rec.cmds)
+    assert run_until(ros, rec, procs, lambda: any(
+        t > t0 and t < 15.0 and c.linear.x > 0.0 for (t, c, _, _, _) in rec.cmds[n_before:]),
+        60), (rec.statuses[-10:], procs.tail('planner'))
+    assert 'clock_jumped_back' in rec.statuses
+    assert all(c is None for c in procs.alive().values())
+    assert finite_and_within(rec) > 50
+    for name in ('planner', 'dynamics_server', 'environment_detector'):
+        assert 'Traceback' not in procs.tail(name, 400), procs.tail(name)
