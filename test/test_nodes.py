@@ -212,7 +212,7 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     bad_odom.pose.pose.orientation.w = 0.0
     plan._on_odom(bad_odom)
     assert plan.rejected == {'odom': 1, 'obstacles': 2, 'scan': 1, 'goal': 1, 'medium': 0,
-                            'limits': 0}
+                             'limits': 0}
     assert np.allclose(plan._planner.goal, [5.0, 0.5, 0.0])
 
     # odometry stops: zero command within the timeout plus one control period

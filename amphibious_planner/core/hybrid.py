@@ -286,7 +286,7 @@ class HybridPlanner:
     def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
                       replan: bool = False) -> Optional[GuidePath]:
         """
-        The wavefront path toward ``target``: replanned every ``guide.replan_period``.
+        Return the wavefront path toward ``target``, replanned every ``guide.replan_period``.
 
         In between, the stored path is followed from the robot's nearest point on it; a
         new target, a clock jump or a robot more than two cells off the path replans at
@@ -341,7 +341,7 @@ class HybridPlanner:
 
 def _goal_occupied(cloud: np.ndarray, goal: np.ndarray, radius: float,
                    band: Optional[float]) -> bool:
-    """True when an obstacle point lies within ``radius`` of the goal (in the plane on land)."""
+    """Tell whether an obstacle point lies within ``radius`` of the goal (planar on land)."""
     d = cloud - goal[None, :]
     near = (np.abs(d[:, 0]) < radius) & (np.abs(d[:, 1]) < radius)
     near &= (np.abs(d[:, 2]) <= band) if band is not None else (np.abs(d[:, 2]) < radius)
@@ -355,7 +355,7 @@ def _goal_occupied(cloud: np.ndarray, goal: np.ndarray, radius: float,
 
 def _remaining(path: GuidePath, q_xy: np.ndarray, target_xy: np.ndarray, max_offset: float,
                margin: float) -> Optional[GuidePath]:
-    """The rest of ``path`` from the robot's nearest point on it; None if it strayed."""
+    """Return the rest of ``path`` from the robot's nearest point; None if it strayed."""
     d = np.linalg.norm(path.points - q_xy[None, :], axis=1)
     i = int(np.argmin(d))
     if d[i] > max_offset:

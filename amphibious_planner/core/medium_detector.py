@@ -5,10 +5,11 @@ First link of the amphibious chain (paper, Figure 6: "before the environment is 
 the robot is in a static state"): pressure -> depth -> running median (spikes) ->
 low-pass (noise) -> hysteresis band -> debounce -> medium.  The median over the last
 ``median_window`` readings removes isolated spikes of any size (a 1 MPa glitch would
-otherwise hold the low-pass past the threshold for longer than the debounce).  Depth is (p - p_atm) / (rho g).  The medium is ``unknown`` until the
-first decision, which needs ``debounce_s`` of consistent readings; afterwards it changes
-only when the filtered depth has been past the far threshold of the band for
-``debounce_s``, so noise around either threshold never flips it.
+otherwise hold the low-pass past the threshold for longer than the debounce).  Depth is
+(p - p_atm) / (rho g).  The medium is ``unknown`` until the first decision, which needs
+``debounce_s`` of consistent readings; afterwards it changes only when the filtered depth
+has been past the far threshold of the band for ``debounce_s``, so noise around either
+threshold never flips it.
 """
 
 from dataclasses import dataclass
