@@ -105,7 +105,12 @@ def make_scene(n_points: int, medium: str, seed: int) -> np.ndarray:
 
 
 def _progress(i: int, n: int, label: str, quiet: bool) -> None:
-    if quiet or not sys.stderr.isatty():
+    if quiet:
+        return
+    if not sys.stderr.isatty():
+        # a log, not a terminal: one line per 10 % instead of a redrawn bar
+        if n and (i == n or i * 10 // n != (i - 1) * 10 // n):
+            sys.stderr.write(f'bench: {i}/{n} {label}\n')
         return
     width = 30
     done = int(width * i / max(n, 1))

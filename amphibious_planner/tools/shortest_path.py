@@ -5,8 +5,9 @@ Dijkstra (scipy.sparse.csgraph) over a grid of the cells where the robot fits (c
 >= 0, i.e. the world inflated by the robot radius): 8-connected in the plane for 2-D land
 worlds, 26-connected through the feasible space otherwise (on the ground on land,
 between bottom and surface in water).  The target is any cell within the goal tolerance,
-as for the robot.  Grid paths are slightly longer than the true shortest path (up to ~8 %
-for 8-connectivity), so a robot can score a ratio a little below 1.
+as for the robot.  Grid paths are slightly longer than the true shortest path: up to 2.7 %
+in the plane (16-connected: knight moves too), up to ~8 % in 3-D (26-connected), so a
+robot can score a ratio a little below 1.
 """
 
 import math
@@ -71,13 +72,24 @@ def shortest_path_length(world: World, resolution: Optional[float] = None) -> fl
     ijk = np.stack(np.unravel_index(idx, shape), axis=1)
     offsets = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
                if (a, b, c) > (0, 0, 0) and (not planar or c == 0)]
+    # In the plane also the knight moves (16-connectivity), each allowed only when both
+    # cells its segment crosses are free: grid paths then overestimate by <= 2.7 %.
+    via = {off: [] for off in offsets}
+    if planar:
+        for a, b in ((1, 2), (2, 1), (1, -2), (2, -1)):
+            sa, sb = int(np.sign(a)), int(np.sign(b))
+            via[(a, b, 0)] = [(sa if abs(a) == 2 else 0, sb if abs(b) == 2 else 0, 0),
+                              (sa, sb, 0)]
     rows, cols, w = [], [], []
-    for off in offsets:
+    for off, through in via.items():
         nb = ijk + np.array(off)
         ok = np.all((nb >= 0) & (nb < np.array(shape)), axis=1)
         lin = np.ravel_multi_index(nb[ok].T, shape)
         tgt = node[lin]
         good = tgt >= 0
+        for mid in through:
+            m = ijk[ok] + np.array(mid)
+            good &= node[np.ravel_multi_index(m.T, shape)] >= 0
         rows.append(np.flatnonzero(ok)[good])
         cols.append(tgt[good])
         w.append(np.full(good.sum(), res * math.sqrt(sum(o * o for o in off))))
