@@ -250,8 +250,10 @@ class HybridPlanner:
             self.unreachable = (f'no progress toward the goal for '
                                 f'{cfg.no_progress_timeout_s:.0f} s')
             return True
-        blocked = _goal_occupied(cloud, goal, cfg.robot_radius,
-                                 cfg.land_height_band if planar else None)
+        # Only a goal near the robot can be seen occupied (a 100 000-point cloud costs
+        # ~1.5 ms to test; sensors see a few metres).
+        blocked = goal_dist <= cfg.guide.radius + cfg.robot_radius and _goal_occupied(
+            cloud, goal, cfg.robot_radius, cfg.land_height_band if planar else None)
         if not blocked and path is not None and to_goal and \
                 np.linalg.norm(path.points[-1] - goal[:2]) < path.resolution:
             # Cells next to the goal are the exact test's business (grid quantisation

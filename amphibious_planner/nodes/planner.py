@@ -189,7 +189,9 @@ class Planner(Node):
             return
         self._odom.stamp = self._now()
         if self._on_odometry:
-            last = self._last_cycle_t
+            # Gate on the last odometry-driven cycle only: gating on any cycle would let
+            # the watchdog timer phase-lock just before each message and starve them.
+            last = self._last_odom_cycle_t
             if last is None or self._odom.stamp - last >= 0.75 * self._period or \
                     self._odom.stamp < last:
                 self._last_odom_cycle_t = self._odom.stamp
