@@ -84,7 +84,8 @@ def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):
         assert r['answered'] > 0
         assert 0 < r['latency_p50_ms'] <= r['latency_p99_ms'] <= r['latency_max_ms']
         assert set(r['cpu_share']) >= {'planner', 'dynamics_server', 'environment_detector'}
-        assert r['final_status'] == 'tracking'
+        assert r['final_status'] in ('tracking', 'escaping_local_minimum')
+        assert set(r['statuses']) <= {'tracking', 'escaping_local_minimum'}, r['statuses']
         assert all(c in (0, -2, -15) for c in r['exit_codes'].values()), r['exit_codes']
     assert set(doc['figures']) >= {'latency_p99_ms_max', 'dropped_cycles_20hz'}
     with open(tmp_path / 'loop.csv') as f:

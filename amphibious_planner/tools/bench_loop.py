@@ -67,8 +67,11 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
         with lock:
             arrivals.append(t)
 
+    seen = set()
+
     def on_status(msg):
         status['value'] = msg.data
+        seen.add(msg.data)
     node.create_subscription(Twist, 'cmd_vel', on_cmd, qos.COMMAND)
     node.create_subscription(String, 'planner/status', on_status, 10)
     odom_pub = node.create_publisher(Odometry, 'odom', qos.SENSOR)
@@ -121,6 +124,7 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
         cpu0['bench (publisher)'] = time.process_time()
         with lock:
             arrivals.clear()
+        seen.clear()
         sent = []
         w0 = time.perf_counter()
         next_t = w0
@@ -137,6 +141,8 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
             next_t += period
             if progress and i % 50 == 0:
                 progress(i, cycles, f'loop {medium} {rate_hz:g} Hz')
+        row['final_status'] = status['value']       # before the inputs stop
+        row['statuses'] = sorted(seen | {status['value']})
         time.sleep(max(0.3, 2 * period))
         wall = time.perf_counter() - w0
         cpu = {n: round((_cpu_seconds(p.pid) - cpu0[n]) / wall, 3) for n, p in procs.items()}
@@ -146,7 +152,6 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
             got = np.array(arrivals)
         row.update(_pair(np.array(sent), got))
         row['cpu_share'] = cpu
-        row['final_status'] = status['value']
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
