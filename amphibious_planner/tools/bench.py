@@ -310,8 +310,7 @@ def quality(args) -> Dict:
                                      'shared/ next to the checkout, or set AMPHIBIOUS_BARN; '
                                      '--barn 0 skips BARN)'))
     runs = run_quality(per, barn, steps, args.workers, families,
-                       progress=None if args.json else
-                       lambda i, n, w: _progress(i, n, w, False))
+                       progress=lambda i, n, w: _progress(i, n, w, False))
     summary = summarise(runs)
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, 'quality_runs.csv')
@@ -345,8 +344,8 @@ def quality(args) -> Dict:
 def loop(args) -> Dict:
     """Run the loop suite and write its CSV and plot."""
     from .bench_loop import run_loop
-    result = run_loop(args.quick, make_scene, args.out, None if args.json else
-                      (lambda i, n, label: _progress(i, n, label, False)), args.cycles)
+    result = run_loop(args.quick, make_scene, args.out,
+                      lambda i, n, label: _progress(i, n, label, False), args.cycles)
     os.makedirs(args.out, exist_ok=True)
     rows = result['loop']
     csv_path = os.path.join(args.out, 'loop.csv')
@@ -414,7 +413,7 @@ def _run_suite(suite: str, args) -> Dict:
         result = loop(args)
         printer = _print_loop
     else:
-        result = run_step(args.quick, args.reps, args.json)
+        result = run_step(args.quick, args.reps, False)   # progress goes to stderr
         result['files'] = write_outputs(result, args.out)
         printer = _print_step
     if not args.json:
