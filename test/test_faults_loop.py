@@ -129,3 +129,19 @@ def test_simulator_restart_clock_jumps_back(loop):
     assert finite_and_within(rec) > 50
     for name in ('planner', 'dynamics_server', 'environment_detector'):
         assert 'Traceback' not in procs.tail(name, 400), procs.tail(name)
+
+
+def test_goal_inside_an_obstacle_is_reported_unreachable_and_the_robot_stops(loop):
+    ros, start = loop
+    procs = start()
+    rec = Recorder(ros, '', (2.2, 0.2, 0.0))          # the centre of the demo's first cylinder
+    assert run_until(ros, rec, procs, lambda: 'goal_unreachable' in rec.statuses, 60), \
+        (rec.statuses[-5:], procs.tail('planner'))
+    t_un = rec.now()
+    assert t_un < 30.0                                  # bounded: 5 s once it is seen
+    ros.spin_for(2.0)
+    after = [c for (t, c, _, _, s) in rec.cmds if t > t_un + 0.2]
+    assert after and all(c.linear.x == 0.0 and c.angular.z == 0.0 for c in after)
+    assert rec.statuses[-1] == 'goal_unreachable'       # latched, no oscillation
+    assert rec.diag['planner'][1] == DiagnosticStatus.WARN
+    assert rec.truth['collisions'] == '0'
