@@ -89,7 +89,7 @@ class Processes:
     def alive(self) -> Dict[str, Optional[int]]:
         return {n: p.poll() for n, p in self.procs.items()}
 
-    def kill_all(self, grace: float = 5.0) -> Dict[str, int]:
+    def kill_all(self, grace: float = 10.0) -> Dict[str, int]:
         for sig, wait in ((signal.SIGINT, grace), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             for p in alive:

@@ -94,10 +94,14 @@ def test_planner_and_dynamics_server_restarts(loop):
     procs.restart('dynamics_server')
     client = AsyncParameterClient(rec.node, 'dynamics_server')
     assert client.wait_for_services(timeout_sec=20.0)
-    fut = client.set_parameters([Parameter(f'{m}.max_speed', Parameter.Type.DOUBLE, 0.06)
-                                 for m in ('land', 'water')])
-    assert ros.spin_until(fut.done, timeout=5.0)
-    assert all(r.successful for r in fut.result().results)
+    # a service that has just been discovered can still miss the first request (the reply
+    # reader is not matched yet): ask again, as a user would
+    for _ in range(4):
+        fut = client.set_parameters([Parameter(f'{m}.max_speed', Parameter.Type.DOUBLE, 0.06)
+                                     for m in ('land', 'water')])
+        if ros.spin_until(fut.done, timeout=5.0):
+            break
+    assert fut.done() and all(r.successful for r in fut.result().results)
     assert ros.spin_until(lambda: rec.active.get('max_speed', 1.0) <= 0.06 + 1e-9,
                           timeout=20.0)
     t_slow = rec.now()
