@@ -68,12 +68,16 @@ class GuidePath:
     def clearance_at(self, xy: np.ndarray) -> np.ndarray:
         """Grid clearance at (K, 2) points (inf outside the grid)."""
         n = self.clearance.shape[0]
-        ij = np.floor((np.asarray(xy, float) - self.origin) / self.resolution + 0.5)
-        ij = ij.astype(np.int64)
+        ij = _cells(xy, self.resolution, self.origin)
         ok = ((ij >= 0) & (ij < n)).all(axis=1)
         out = np.full(len(ij), np.inf)
         out[ok] = self.clearance[ij[ok, 0], ij[ok, 1]]
         return out
+
+
+def _cells(xy, res: float, origin=0.0) -> np.ndarray:
+    """Return the integer cells of points ``xy`` on a grid with cell (0, 0) at ``origin``."""
+    return np.floor((np.asarray(xy, float) - origin) / res + 0.5).astype(np.int64)
 
 
 @lru_cache(maxsize=4)
@@ -132,8 +136,8 @@ class ObstacleMemory:
             self._res = res
         # Distinct cells by scattering into a window around the robot (no sort of N).
         w = int(math.ceil(2.0 * reach / res)) + 1
-        c0 = np.floor(np.asarray(centre, float) / res + 0.5).astype(np.int64) - w
-        ij = np.floor(np.asarray(points_xy, float) / res + 0.5).astype(np.int64) - c0
+        c0 = _cells(centre, res) - w
+        ij = _cells(points_xy, res) - c0
         ij = ij[((ij >= 0) & (ij <= 2 * w)).all(axis=1)]
         hit = np.zeros((2 * w + 1, 2 * w + 1), dtype=bool)
         hit[ij[:, 0], ij[:, 1]] = True
@@ -211,7 +215,7 @@ class NavigationField:
         origin = np.asarray(start_xy, float) - (n // 2) * res     # centre of cell (0, 0)
         occ = np.zeros((n, n), dtype=bool)
         if len(points_xy):
-            ij = np.floor((np.asarray(points_xy, float) - origin) / res + 0.5).astype(np.int64)
+            ij = _cells(points_xy, res, origin)
             ok = ((ij >= 0) & (ij < n)).all(axis=1)
             occ[ij[ok, 0], ij[ok, 1]] = True
         if occ.any():
@@ -225,7 +229,7 @@ class NavigationField:
                 np.linalg.norm(self._prev_target - target_xy) <= res:
             # Near-equal routes around an obstacle must not flip from cycle to cycle: the
             # corridor of the last path is cheaper by the hysteresis fraction.
-            ij = np.floor((self._prev - origin) / res + 0.5).astype(np.int64)
+            ij = _cells(self._prev, res, origin)
             ij = ij[((ij >= 0) & (ij < n)).all(axis=1)]
             mask = np.zeros((n, n), dtype=bool)
             mask[ij[:, 0], ij[:, 1]] = True
@@ -236,7 +240,7 @@ class NavigationField:
         (rows, cols, lens, indptr), border = self._grid(n)
         weights = res * lens * 0.5 * (cost[rows] + cost[cols])
         src = n * n
-        tij = np.floor((np.asarray(target_xy, float) - origin) / res + 0.5).astype(np.int64)
+        tij = _cells(target_xy, res, origin)
         if ((tij >= 0) & (tij < n)).all():
             seeds = np.array([tij[0] * n + tij[1]])
             seed_w = np.array([1e-9])
