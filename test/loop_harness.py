@@ -135,7 +135,8 @@ def loop_context(tmp_path):
     yield ros, start
     for p in started:
         codes = p.kill_all()
-        assert all(c in (0, -2) for c in codes.values()), codes
+        bad = [n for n, c in codes.items() if c not in (0, -2)]
+        assert not bad, f'{codes}\n' + '\n'.join(f'--- {n}:\n{p.tail(n, 60)}' for n in bad)
     ros.close()
 
 

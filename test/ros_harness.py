@@ -17,6 +17,7 @@ import sys
 import time
 from typing import Callable, Dict, List, Optional
 
+from amphibious_planner.tools.bringup import die_with_parent
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -69,7 +70,7 @@ class Processes:
         self.argv[name] = (argv, log_dir)
         fh = open(log, 'ab' if restart else 'wb')
         p = subprocess.Popen(argv, env=self.env, stdout=fh, stderr=subprocess.STDOUT,
-                             start_new_session=True)
+                             preexec_fn=die_with_parent)
         fh.close()
         self.procs[name] = p
         return p
@@ -90,7 +91,9 @@ class Processes:
         return {n: p.poll() for n, p in self.procs.items()}
 
     def kill_all(self, grace: float = 10.0) -> Dict[str, int]:
-        for sig, wait in ((signal.SIGINT, grace), (signal.SIGKILL, 3.0)):
+        # SIGUSR1 makes a node that did not stop print its threads' stacks to its log
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGUSR1, 1.0),
+                          (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             for p in alive:
                 with contextlib.suppress(ProcessLookupError):

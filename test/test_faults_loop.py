@@ -8,6 +8,8 @@ dynamics server killed and back, the simulator restarted (its clock jumps back).
 import math
 import signal
 
+from amphibious_planner.core.parameters import load_params_file
+from amphibious_planner.resources import config_path
 from diagnostic_msgs.msg import DiagnosticStatus
 from loop_harness import LIMIT_KEYS, loop_context, Recorder, run_until, within
 import pytest
@@ -22,9 +24,16 @@ def loop(tmp_path):
     yield from loop_context(tmp_path)
 
 
-def finite_and_within(rec, t_from=-math.inf):
-    """Every command after ``t_from`` is finite and inside a limit set the server sent."""
-    sets = [lm for (_, lm) in rec.limits if len(lm) == len(LIMIT_KEYS)]
+def finite_and_within(rec, t_from=-math.inf, lag=1.0):
+    """
+    Every command after ``t_from`` is finite and inside a limit set the server had active.
+
+    The planner hears of a new set one parameter event after the recorder does, so a
+    command may still follow a set the server left up to ``lag`` s (sim) before; a server
+    that restarts starts from its configured sets (the recorder may miss those events).
+    """
+    values = load_params_file(config_path('dynamics.yaml'))
+    configured = [{k: values[f'{m}.{k}'] for k in LIMIT_KEYS} for m in ('land', 'water')]
     n = 0
     for (t, c, lim, medium, _) in rec.cmds:
         if t < t_from:
@@ -32,7 +41,9 @@ def finite_and_within(rec, t_from=-math.inf):
         v = [c.linear.x, c.linear.y, c.linear.z, c.angular.x, c.angular.y, c.angular.z]
         assert all(math.isfinite(x) for x in v), v
         if len(lim) == len(LIMIT_KEYS):
-            assert any(within(c, s, medium) for s in [lim] + sets), (t, c, lim)
+            recent = [lm for (t_l, lm) in rec.limits
+                      if t - lag <= t_l <= t and len(lm) == len(LIMIT_KEYS)]
+            assert any(within(c, s, medium) for s in [lim] + recent + configured), (t, c, lim)
         n += 1
     return n
 
@@ -68,17 +79,23 @@ def test_planner_and_dynamics_server_restarts(loop):
     rec = Recorder(ros, '', GOAL)
     assert run_until(ros, rec, procs, lambda: rec.statuses[-3:] == ['tracking'] * 3 and
                      rec.now() > 10.0, 90)
-    # planner killed mid-run and started again: it picks up the latched medium and the
-    # server's active limits and goes on (the recorder re-sends the goal on no_goal)
-    procs.kill('planner', signal.SIGKILL)
+    # planner stopped (SIGTERM, as a supervisor would) and started again: it picks up the
+    # latched medium and the server's active limits and goes on (the recorder re-sends the
+    # goal on no_goal)
+    assert rec.cmds[-1][1].linear.x > 0.0
+    procs.kill('planner', signal.SIGTERM)
+    ros.spin_for(0.5)
+    last = rec.cmds[-1][1]          # its last word: a zero Twist
+    assert (last.linear.x, last.linear.z, last.angular.z) == (0.0, 0.0, 0.0), last
     n_status, n_media = len(rec.statuses), len(rec.media)
     procs.restart('planner')
     assert run_until(ros, rec, procs, lambda: rec.statuses[n_status:][-3:] == ['tracking'] * 3,
                      60), procs.tail('planner')
+    n_media_back = len(rec.media)   # (the fish may reach the water later on)
     t_back = rec.now()
     assert run_until(ros, rec, procs, lambda: any(
         t > t_back and c.linear.x > 0.0 for (t, c, _, _, _) in rec.cmds), 30)
-    assert len(rec.media) == n_media            # nobody re-sent the medium: it was latched
+    assert n_media_back == n_media  # tracking again, and nobody re-sent the medium: latched
     assert 'no_dynamic_limits' in rec.statuses[n_status:] or \
         rec.statuses[n_status:].count('tracking') > 0
 
@@ -109,6 +126,22 @@ def test_planner_and_dynamics_server_restarts(loop):
     after = [c for (t, c, _, _, _) in rec.cmds if t > t_slow + 1.0]
     assert after and max(c.linear.x for c in after) <= 0.06 + 1e-9
     assert any(c.linear.x > 0.0 for c in after)
+
+    # planner killed (SIGKILL: no DDS goodbye).  The restarted planner gets the latched
+    # medium, the limits, a goal and data, and tracks.  (What it cannot help: Fast DDS may
+    # stop delivering the clouds of a subscriber that died this way to every other
+    # subscriber, eProsima/Fast-DDS#5469; the planner then stops on obstacles_stale, which
+    # the test allows.  README "Known limits".)
+    procs.kill('planner', signal.SIGKILL)
+    n_status = len(rec.statuses)
+    procs.restart('planner')
+    assert run_until(ros, rec, procs, lambda: 'tracking' in rec.statuses[n_status:], 60), \
+        procs.tail('planner')
+    ros.spin_for(3.0)
+    assert set(rec.statuses[n_status:]) <= {'no_goal', 'no_dynamic_limits', 'medium_unknown',
+                                            'no_odometry', 'obstacles_stale', 'tracking',
+                                            'escaping_local_minimum', 'goal_reached'}, \
+        rec.statuses[n_status:]
     assert rec.truth['collisions'] == '0'
     assert finite_and_within(rec) > 100
 

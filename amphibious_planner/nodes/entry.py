@@ -1,40 +1,75 @@
 """
-The one ``main`` of every node: the Jazzy spin and shutdown idiom (ros2/demos talker).
+The one ``main`` of every node: spin until SIGINT/SIGTERM, then stop with the context alive.
 
-A node may define ``stop()`` (publish a last zero command, say) which runs before it is
-destroyed; a node that cannot start raises SystemExit with a one-line reason.  An error
-that surfaces from rclpy after a signal has shut the context down is a clean stop.
+rclpy's own signal handlers shut the context down the instant a signal arrives, so a
+node's last word (the planner's zero Twist) could no longer be published.  Here rclpy is
+initialised without them; SIGINT and SIGTERM set a flag that the spin loop (which wakes
+every :data:`SPIN_PERIOD_S`) checks, ``stop()`` runs while the context is still valid,
+then the node is destroyed and rclpy shut down.  A node that cannot start
+raises SystemExit with a one-line reason.
+
+Two debugging aids that cost nothing while the node runs: ``kill -USR1 <pid>`` prints the
+stack of every thread, and a stop that takes longer than :data:`SLOW_STOP_S` (a DDS
+participant that will not go away) prints them too instead of hanging silently.
 """
 
+import faulthandler
+import signal
+import sys
 from typing import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+SPIN_PERIOD_S = 0.1
+SLOW_STOP_S = 4.0
+
+
+class _StopRequest:
+    """
+    The signal that asked this process to stop; the spin loop polls it.
+
+    (Raising from the handler instead would land inside rclpy's message conversion and
+    surface as a RuntimeError.)
+    """
+
+    signal = None
+
+    @classmethod
+    def handler(cls, signum, _frame) -> None:
+        cls.signal = signum
 
 
 def run(make_node: Callable[[], Node], args=None) -> None:
-    """Initialise rclpy, spin the node until Ctrl-C or shutdown, clean up."""
-    rclpy.init(args=args)
+    """Initialise rclpy, spin the node until SIGINT/SIGTERM or shutdown, clean up."""
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _StopRequest.handler)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = make_node()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and _StopRequest.signal is None:
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+    except ExternalShutdownException:
         pass
-    except Exception:  # noqa: B902 - decided below
-        # A signal shuts the context down under the executor; a message being taken at
-        # that instant raises from inside rclpy instead of ExternalShutdownException.
-        # After shutdown that is a clean stop; while running it is a real failure.
-        if rclpy.ok():
-            raise
     finally:
+        faulthandler.dump_traceback_later(SLOW_STOP_S, exit=False, file=sys.stderr)
+        # a second signal while stopping must not cut the stop short
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         if node is not None:
-            stop = getattr(node, 'stop', None)
-            if stop is not None:
+            for step in (getattr(node, 'stop', None), node.destroy_node):
+                if step is None:
+                    continue
                 try:
-                    stop()
-                except Exception:  # noqa: B902 - the context may already be shut down
-                    pass
-            node.destroy_node()
+                    step()
+                except Exception as e:  # noqa: B902 - report, and go on stopping
+                    print(f'{node.get_name()}: on stop: {type(e).__name__}: {e}',
+                          file=sys.stderr)
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()

@@ -27,6 +27,7 @@ from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_parameter_events
@@ -47,6 +48,9 @@ from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResul
                            UNREACHABLE)
 from ..core.parameters import (bool_spec, float_spec, LIMIT_FIELDS, PLANNER_SPECS,
                                resolve, string_spec)
+
+#: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
+STOP_ACK_S = 0.5
 
 NODE_SPECS = PLANNER_SPECS + (
     string_spec('odom_frame', 'odom', 'Odometry frame: the planning frame.', read_only=True),
@@ -253,6 +257,8 @@ class Planner(Node):
             if time.monotonic() - self._pending_since < 3.0:
                 return
             self._pending.cancel()           # lost with the server: ask again
+            self.get_logger().warning(f'dynamics server {self._server}: no answer in 3 s; '
+                                      'keeping the last limits', throttle_duration_sec=5.0)
         if not self._params_client.services_are_ready():
             if self._limits is not None:
                 self.get_logger().warning(f'dynamics server {self._server} not available; '
@@ -265,6 +271,8 @@ class Planner(Node):
         self._pending.add_done_callback(lambda f: self._on_server_values(names, f))
 
     def _on_server_values(self, names, future) -> None:
+        if future.cancelled():
+            return                          # unanswered: _poll_server has said so
         try:
             values = [v.double_value for v in future.result().values]
         except Exception as e:  # noqa: B902 - a failed service call is only logged
@@ -418,8 +426,9 @@ class Planner(Node):
         self._diag.publish(arr)
 
     def stop(self) -> None:
-        """Publish a zero Twist (on shutdown)."""
+        """Publish a zero Twist (on shutdown) and give subscribers a moment to take it."""
         self._cmd.publish(Twist())
+        self._cmd.wait_for_all_acked(Duration(seconds=STOP_ACK_S))
 
 
 def main(args=None) -> None:

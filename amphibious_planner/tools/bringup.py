@@ -53,7 +53,7 @@ def build_parser() -> ArgumentParser:
     return p
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """Child preexec: get SIGTERM when bringup dies, whatever killed it (Linux)."""
     os.setsid()
     try:
@@ -77,7 +77,7 @@ def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[st
         elif sim_time:
             cmd += ['-p', 'use_sim_time:=true']
         cmd += extra.get(name, [])
-        procs[name] = subprocess.Popen(cmd, preexec_fn=_die_with_parent, stdout=log,
+        procs[name] = subprocess.Popen(cmd, preexec_fn=die_with_parent, stdout=log,
                                        stderr=subprocess.STDOUT if log else None)
     return procs
 
