@@ -119,7 +119,8 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
         for _ in range(int(rate_hz)):           # one second of steady state first
             send_inputs()
             time.sleep(period)
-        time.sleep(0.2)
+        # no pause here: 0.2 s without odometry plus one period reached odom_timeout
+        # (0.25 s) at 20 Hz, and a loaded machine saw odometry_stale in the measurement
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
         cpu0['bench (publisher)'] = time.process_time()
         with lock:
