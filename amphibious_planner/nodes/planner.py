@@ -338,6 +338,7 @@ class Planner(Node):
         t0 = time.perf_counter()
         now = self._now()
         command = np.zeros(3)
+        debug = None
         try:
             reason = self._stop_reason(now)
             self._last_cycle_t = now
@@ -357,7 +358,7 @@ class Planner(Node):
                 status = result.status
                 command = clamp_command(result.command, self._limits,
                                         self._medium != 'water')
-                self._publish_debug(result, state.position)
+                debug = (result, state.position)
         except Exception as e:  # noqa: B902 - any failure in a cycle must stop the robot
             self.errors += 1
             status = f'error: {type(e).__name__}: {e}'
@@ -369,6 +370,11 @@ class Planner(Node):
         self._cmd.publish(command_to_twist(command))
         self.cycles += 1
         self._cycle_ms = 1e3 * (time.perf_counter() - t0)
+        if debug is not None:       # after the command: RViz must not delay it
+            try:
+                self._publish_debug(*debug)
+            except Exception as e:  # noqa: B902 - debug output never stops the robot
+                self.get_logger().error(f'debug output failed: {e}', throttle_duration_sec=5.0)
         if status != self._status or self._last_status_pub is None or \
                 now - self._last_status_pub >= 1.0 or now < self._last_status_pub:
             if status != self._status and status in ('tracking', GOAL_REACHED):
