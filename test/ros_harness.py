@@ -138,8 +138,7 @@ class InProcess:
         self.spin_until(lambda: False, timeout=seconds, step=step)
 
     def close(self):
+        self.executor.shutdown()        # first: its pending wait keeps handles in use
         for n in self.nodes:
-            self.executor.remove_node(n)
             n.destroy_node()
-        self.executor.shutdown()
         rclpy.shutdown(context=self.context)

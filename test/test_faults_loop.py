@@ -82,7 +82,7 @@ def test_planner_and_dynamics_server_restarts(loop):
     # planner stopped (SIGTERM, as a supervisor would) and started again: it picks up the
     # latched medium and the server's active limits and goes on (the recorder re-sends the
     # goal on no_goal)
-    assert rec.cmds[-1][1].linear.x > 0.0
+    assert run_until(ros, rec, procs, lambda: rec.cmds[-1][1].linear.x > 0.0, 30)  # moving
     procs.kill('planner', signal.SIGTERM)
     ros.spin_for(0.5)
     last = rec.cmds[-1][1]          # its last word: a zero Twist

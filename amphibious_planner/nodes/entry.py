@@ -48,10 +48,10 @@ def run(make_node: Callable[[], Node], args=None) -> None:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _StopRequest.handler)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    node = executor = None
     try:
         node = make_node()
-        executor = SingleThreadedExecutor()
+        executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         while rclpy.ok() and _StopRequest.signal is None:
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
@@ -63,7 +63,13 @@ def run(make_node: Callable[[], Node], args=None) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
         if node is not None:
-            for step in (getattr(node, 'stop', None), node.destroy_node):
+            # The executor's pending wait keeps its entities' handles in use, and
+            # destroy_node() waits for them forever (seen: a fish_sim stuck there at
+            # SIGINT): shut the executor down before destroying the node.
+            def release():
+                if executor is not None:
+                    executor.shutdown(timeout_sec=1.0)
+            for step in (getattr(node, 'stop', None), release, node.destroy_node):
                 if step is None:
                     continue
                 try:

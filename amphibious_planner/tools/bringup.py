@@ -175,6 +175,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         codes = stop_nodes(procs) if procs else {}
         wall = time.monotonic() - t_start
         summary = monitor.summary(wall, died or stop_reason['why'] or 'stopped')
+        rclpy.get_global_executor().shutdown(timeout_sec=1.0)   # releases its handles
         monitor.destroy_node()
         rclpy.try_shutdown()
     if args.plot:
