@@ -1,6 +1,7 @@
 """In-process node tests: each test has its own Context, executor and DDS domain."""
 
 import math
+import subprocess
 
 from amphibious_planner.core.medium_detector import DetectorParams
 from amphibious_planner.core.world import GRAVITY
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_harness import fresh_domain, InProcess
+from ros_harness import executable, fresh_domain, InProcess, ros_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2
 from std_msgs.msg import String
@@ -227,3 +228,17 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
 def ros_node_wall(ros, name):
     import rclpy
     return rclpy.create_node(name, context=ros.context)
+
+
+@pytest.mark.parametrize('name,value,words', [
+    ('planner', 'dwa.horizon_s:=-3.0', 'out of range'),
+    ('planner', 'dwa.horizon_s:=abc', 'expecting type'),
+    ('dynamics_server', 'land.max_speed:=-1.0', 'out of range'),
+])
+def test_bad_command_line_parameter_is_one_line_not_a_traceback(name, value, words):
+    env = ros_env(fresh_domain())
+    out = subprocess.run([executable(name), '--ros-args', '-p', value], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0
+    assert 'Traceback' not in out.stderr, out.stderr
+    assert words in out.stderr and out.stderr.startswith(f'{name}: '), out.stderr

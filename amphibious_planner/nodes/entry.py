@@ -19,6 +19,7 @@ import sys
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -50,7 +51,11 @@ def run(make_node: Callable[[], Node], args=None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     try:
-        node = make_node()
+        try:
+            node = make_node()
+        except (ParameterException, NameValidationException) as e:
+            # a bad -p value or name on the command line: one line, not a traceback
+            raise SystemExit(f'{sys.argv[0].rsplit("/", 1)[-1]}: {e}') from None
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         while rclpy.ok() and _StopRequest.signal is None:
