@@ -5,8 +5,8 @@ rclpy's own signal handlers shut the context down the instant a signal arrives, 
 node's last word (the planner's zero Twist) could no longer be published.  Here rclpy is
 initialised without them; SIGINT and SIGTERM set a flag that the spin loop (which wakes
 every :data:`SPIN_PERIOD_S`) checks, ``stop()`` runs while the context is still valid,
-then the node is destroyed and rclpy shut down.  A node that cannot start
-raises SystemExit with a one-line reason.
+then the node is destroyed and rclpy shut down.  A node that cannot start raises
+SystemExit with a one-line reason.
 
 Two debugging aids that cost nothing while the node runs: ``kill -USR1 <pid>`` prints the
 stack of every thread, and a stop that takes longer than :data:`SLOW_STOP_S` (a DDS
@@ -14,6 +14,7 @@ participant that will not go away) prints them too instead of hanging silently.
 """
 
 import faulthandler
+import os
 import signal
 import sys
 from typing import Callable
@@ -55,7 +56,7 @@ def run(make_node: Callable[[], Node], args=None) -> None:
             node = make_node()
         except (ParameterException, NameValidationException) as e:
             # a bad -p value or name on the command line: one line, not a traceback
-            raise SystemExit(f'{sys.argv[0].rsplit("/", 1)[-1]}: {e}') from None
+            raise SystemExit(f'{os.path.basename(sys.argv[0])}: {e}') from None
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         while rclpy.ok() and _StopRequest.signal is None:
@@ -71,12 +72,11 @@ def run(make_node: Callable[[], Node], args=None) -> None:
             # The executor's pending wait keeps its entities' handles in use, and
             # destroy_node() waits for them forever (seen: a fish_sim stuck there at
             # SIGINT): shut the executor down before destroying the node.
-            def release():
-                if executor is not None:
-                    executor.shutdown(timeout_sec=1.0)
-            for step in (getattr(node, 'stop', None), release, node.destroy_node):
-                if step is None:
-                    continue
+            steps = [getattr(node, 'stop', None)]
+            if executor is not None:
+                steps.append(lambda: executor.shutdown(timeout_sec=1.0))
+            steps.append(node.destroy_node)
+            for step in filter(None, steps):
                 try:
                     step()
                 except Exception as e:  # noqa: B902 - report, and go on stopping
