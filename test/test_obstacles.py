@@ -1,9 +1,11 @@
 """Obstacle sets: density-independent repulsion, grouping, voxel reduction, cropping."""
 
-from amphibious_planner.core.obstacles import group_obstacles, ObstacleSet, voxel_reduce
+from amphibious_planner.core.obstacles import (_group_sparse, group_obstacles, ObstacleSet,
+                                               voxel_reduce)
 from amphibious_planner.core.potentials import repulsive_force
 from hypothesis import given, settings, strategies as st
 import numpy as np
+import pytest
 
 
 def wall(spacing, length=4.0, x=1.0, z=0.0):
@@ -80,3 +82,19 @@ def test_nearest_per_obstacle_returns_each_obstacles_closest_point():
     near = obs.nearest_per_obstacle(np.array([0.0, 0.1, 0.0]), 1.5)
     assert len(near) == 2
     assert sorted(np.round(np.abs(near[:, 0]), 2).tolist()) == [0.6, 0.8]
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_dense_and_sparse_grouping_give_the_same_obstacles(seed):
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-4.0, 4.0, (12, 3))
+    pts = np.concatenate([c + rng.normal(0.0, 0.25, (300, 3)) for c in centres])
+    dense = group_obstacles(pts, 0.3)
+    cells = np.floor(pts / 0.3).astype(np.int64)
+    sparse = _group_sparse(cells)
+    assert dense.min() == 0 and len(np.unique(dense)) == dense.max() + 1
+
+    def partition(lab):
+        return {tuple(np.flatnonzero(lab == v)) for v in np.unique(lab)}
+    assert partition(dense) == partition(sparse)
+    assert 1 < len(np.unique(dense)) < len(pts)     # neither all merged nor all apart

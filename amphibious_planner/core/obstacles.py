@@ -17,10 +17,14 @@ sampled surfaces).  One :class:`ObstacleSet` per control cycle turns it into:
 from typing import Optional
 
 import numpy as np
+from scipy.ndimage import label
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+#: Largest grouping grid labelled densely (bool cells: 4 MB).
+DENSE_GRID_CELLS = 4_000_000
+_NEIGHBOURHOOD = np.ones((3, 3, 3), dtype=bool)
 # Half of the 26-neighbourhood (the other half is the same edges reversed).
 _HALF_NEIGHBOURS = np.array([(dx, dy, dz)
                              for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
@@ -65,11 +69,28 @@ def group_obstacles(points: np.ndarray, cell: float) -> np.ndarray:
     """
     Label points by connectivity of their ``cell``-sized grid cells (26-neighbourhood).
 
+    A cropped cloud spans a few thousand cells: they are labelled on a dense occupancy
+    grid (``scipy.ndimage.label``; water, 4 900 points: 0.60 -> 0.26 ms).  Spans above
+    :data:`DENSE_GRID_CELLS` cells use a sparse graph of the occupied cells instead.
+
     :return: (M,) int64 obstacle ids 0..n-1.
     """
     if len(points) == 0:
         return np.zeros(0, dtype=np.int64)
-    cells = np.floor(points / cell).astype(np.int64)
+    ct = np.floor(points.T / cell).astype(np.int64)
+    lo = ct.min(axis=1)
+    dims = ct.max(axis=1) - lo + 1
+    if float(dims[0]) * float(dims[1]) * float(dims[2]) <= DENSE_GRID_CELLS:
+        i, j, k = ct[0] - lo[0], ct[1] - lo[1], ct[2] - lo[2]
+        grid = np.zeros(tuple(dims), dtype=bool)
+        grid[i, j, k] = True
+        labels, _ = label(grid, structure=_NEIGHBOURHOOD)
+        return labels[i, j, k].astype(np.int64) - 1
+    return _group_sparse(np.ascontiguousarray(ct.T))
+
+
+def _group_sparse(cells: np.ndarray) -> np.ndarray:
+    """:func:`group_obstacles` on a graph of the occupied (N, 3) cells only."""
     codes, lo, dims = _encode(cells)
     uniq, inverse = np.unique(codes, return_inverse=True)
     inverse = inverse.reshape(-1)
