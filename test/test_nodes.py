@@ -10,7 +10,7 @@ from amphibious_planner.nodes.conversions import (points_to_cloud, sec_to_stamp,
                                                   state_to_odom)
 from amphibious_planner.nodes.dynamics_server import DynamicsServer
 from amphibious_planner.nodes.environment_detector import EnvironmentDetector
-from amphibious_planner.nodes.planner import Planner
+from amphibious_planner.nodes.planner import CycleCredit, Planner
 from geometry_msgs.msg import PoseStamped, Twist
 import numpy as np
 import pytest
@@ -52,6 +52,28 @@ class SimClock:
 def pressure_at(depth):
     p = DetectorParams()
     return p.atmospheric_pressure + p.water_density * GRAVITY * depth
+
+
+@pytest.mark.parametrize('odom_hz', [20.0, 30.0, 40.0, 100.0, 21.0])
+def test_odometry_cycles_are_thinned_to_the_control_rate(odom_hz):
+    # control_rate 20 Hz; odometry at or above it, each message up to 20 ms late
+    rng = np.random.default_rng(int(odom_hz))
+    gate = CycleCredit(1.0 / 20.0)
+    n = 2000
+    stamps = np.arange(n) / odom_hz + rng.uniform(0.0, 0.02, n)
+    cycles = sum(gate.due(t) for t in np.sort(stamps))
+    rate = cycles / stamps.max()
+    assert 19.0 <= rate <= 20.5, rate          # never more than the control rate
+    if odom_hz == 20.0:
+        assert cycles == n                      # jitter alone drops nothing
+
+
+def test_late_odometry_followed_by_an_on_time_one_runs_both():
+    gate = CycleCredit(0.05)
+    stamps = [0.0, 0.05, 0.10, 0.17, 0.20, 0.25, 0.32, 0.35, 0.40]   # two 20 ms late
+    assert [gate.due(t) for t in stamps] == [True] * len(stamps)
+    assert gate.due(0.41) is False              # a duplicate right after is only cached
+    assert gate.due(0.30) is True               # clock went back: start over
 
 
 def test_detector_hysteresis_and_debounce_on_scripted_trace(ros):

@@ -5,7 +5,9 @@ Subscriptions cache (with their receive time); a cycle reads a parameter snapsho
 that every input is fresh, runs
 :meth:`amphibious_planner.core.hybrid.HybridPlanner.plan` and publishes ``cmd_vel``
 (geometry_msgs/Twist, body frame), ``planner/plan`` (chosen rollout), ``planner/markers``,
-``planner/status`` and ``diagnostics``.  By default each odometry message runs a cycle
+``planner/status`` and ``diagnostics``; the work the planner can put off (the periodic
+wavefront replan, :meth:`~amphibious_planner.core.hybrid.HybridPlanner.finish_cycle`)
+runs after the command is out.  By default each odometry message runs a cycle
 (latency = compute time) and a timer at ``control_rate`` runs the cycle whenever odometry
 has not for 1.5 periods, so that stale odometry still stops the robot; with
 ``cycle_on_odometry:=false`` the timer runs every cycle.  Any stop reason (no goal, medium
@@ -69,12 +71,47 @@ NODE_SPECS = PLANNER_SPECS + (
     bool_spec('publish_markers', True, 'Publish planner/markers every cycle.'),
     bool_spec('cycle_on_odometry', True,
               'True: each odometry message runs one cycle at once (odometry-to-command '
-              'latency = compute time; a message less than 0.75 control periods after the '
-              'last cycle is only cached, so fast odometry does not multiply the cycles), '
+              'latency = compute time; odometry faster than control_rate is thinned to '
+              'that rate, and a late message followed by an on-time one runs both), '
               'the timer only stops the robot when odometry is stale.  False: cycles run '
               'on the control_rate timer.', read_only=True),
 )
 _PLANNER = {s.name for s in PLANNER_SPECS}
+
+
+class CycleCredit:
+    """
+    Thin odometry-driven cycles to the control rate with a token bucket that tolerates jitter.
+
+    Credit grows by one per control period of receive time (at most :attr:`MAX`) and a
+    cycle spends one; a message runs a cycle when at least :attr:`SPEND_AT` is there, so
+    over any stretch the cycles never outnumber the periods by more than the burst, and
+    odometry at the control rate runs every message however late each one is, up to half
+    a period.  A fixed minimum gap (0.75 of a period) instead dropped the on-time message
+    after a late one (seen in ``bench loop``: a message 20 ms late left the next one 31
+    ms after it).  Only odometry-driven cycles spend credit: the watchdog timer doing so
+    could phase-lock just before each message and starve them.
+    """
+
+    MAX = 1.5
+    SPEND_AT = 0.5
+
+    def __init__(self, period: float):
+        self.period = period
+        self.credit = 0.0
+        self._last: Optional[float] = None
+
+    def due(self, now: float) -> bool:
+        """Whether the message received at ``now`` (s) runs a cycle."""
+        last, self._last = self._last, now
+        if last is None or now < last:              # first message, or the clock went back
+            self.credit = 1.0
+        else:
+            self.credit = min(self.MAX, self.credit + (now - last) / self.period)
+        if self.credit < self.SPEND_AT:
+            return False
+        self.credit -= 1.0
+        return True
 
 
 class _Cached:
@@ -141,6 +178,7 @@ class Planner(Node):
                                  qos_profile_parameter_events)
         self._period = 1.0 / self.get_parameter('control_rate').value
         self._on_odometry = bool(self.get_parameter('cycle_on_odometry').value)
+        self._odom_gate = CycleCredit(self._period)
         self.create_timer(self._period, self._on_timer)
         self.create_timer(1.0, self._on_diagnostics)
         self.create_timer(1.0, self._poll_server)
@@ -192,14 +230,9 @@ class Planner(Node):
             self._reject('odom', str(e))
             return
         self._odom.stamp = self._now()
-        if self._on_odometry:
-            # Gate on the last odometry-driven cycle only: gating on any cycle would let
-            # the watchdog timer phase-lock just before each message and starve them.
-            last = self._last_odom_cycle_t
-            if last is None or self._odom.stamp - last >= 0.75 * self._period or \
-                    self._odom.stamp < last:
-                self._last_odom_cycle_t = self._odom.stamp
-                self._cycle()
+        if self._on_odometry and self._odom_gate.due(self._odom.stamp):
+            self._last_odom_cycle_t = self._odom.stamp
+            self._cycle()
 
     def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
         """Shared body of the cloud and scan callbacks: check, convert, transform, cache."""
@@ -375,6 +408,12 @@ class Planner(Node):
                 self._publish_debug(*debug)
             except Exception as e:  # noqa: B902 - debug output never stops the robot
                 self.get_logger().error(f'debug output failed: {e}', throttle_duration_sec=5.0)
+        try:
+            self._planner.finish_cycle()    # the put-off wavefront replan, if one is due
+        except Exception:  # noqa: B902 - the next cycle replans; the command is out
+            self.errors += 1
+            self.get_logger().error(f'replan failed: {traceback.format_exc(limit=3)}',
+                                    throttle_duration_sec=1.0)
         if status != self._status or self._last_status_pub is None or \
                 now - self._last_status_pub >= 1.0 or now < self._last_status_pub:
             if status != self._status and status in ('tracking', GOAL_REACHED):
