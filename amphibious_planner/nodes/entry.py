@@ -8,12 +8,16 @@ every :data:`SPIN_PERIOD_S`) checks, ``stop()`` runs while the context is still 
 then the node is destroyed and rclpy shut down.  A node that cannot start raises
 SystemExit with a one-line reason.
 
+Once the node is built, the objects that exist are moved out of the garbage collector's
+reach (``gc.freeze``), so a full collection no longer costs a cycle 10-15 ms.
+
 Two debugging aids that cost nothing while the node runs: ``kill -USR1 <pid>`` prints the
 stack of every thread, and a stop that takes longer than :data:`SLOW_STOP_S` (a DDS
 participant that will not go away) prints them too instead of hanging silently.
 """
 
 import faulthandler
+import gc
 import os
 import signal
 import sys
@@ -59,6 +63,11 @@ def run(make_node: Callable[[], Node], args=None) -> None:
             raise SystemExit(f'{os.path.basename(sys.argv[0])}: {e}') from None
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
+        # Everything built so far (rclpy, numpy, scipy, the node: ~59 000 objects) lives
+        # as long as the process; a full collection walking it took 10-15 ms, in the
+        # middle of some cycle.  Frozen, later collections only walk what is new.
+        gc.collect()
+        gc.freeze()
         while rclpy.ok() and _StopRequest.signal is None:
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except ExternalShutdownException:
