@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -83,6 +84,10 @@ def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):
         assert r['answered'] + r['dropped_cycles'] == r['cycles']
         assert r['answered'] > 0
         assert 0 < r['latency_p50_ms'] <= r['latency_p99_ms'] <= r['latency_max_ms']
+        # the Python callback runs after the DDS reader received the command
+        assert r['callback_latency_p50_ms'] >= r['latency_p50_ms']
+        assert r['callback_dropped_cycles'] >= 0 and r['late_publishes'] >= 0
+        assert r['host_steal_ms'] >= 0 or math.isnan(r['host_steal_ms'])
         assert set(r['cpu_share']) >= {'planner', 'dynamics_server', 'environment_detector'}
         assert r['final_status'] in ('tracking', 'escaping_local_minimum')
         assert set(r['statuses']) <= {'tracking', 'escaping_local_minimum'}, r['statuses']

@@ -361,9 +361,11 @@ def loop(args) -> Dict:
     fig, ax = plt.subplots(figsize=(7, 4))
     labels = [f'{r["medium"]} {r["rate_hz"]:g} Hz' for r in rows]
     x = np.arange(len(rows))
-    for j, (key, name) in enumerate((('latency_p50_ms', 'p50'), ('latency_p99_ms', 'p99'),
-                                     ('latency_max_ms', 'max'))):
-        ax.bar(x + 0.27 * (j - 1), [r[key] for r in rows], 0.27, label=name)
+    bars = (('latency_p50_ms', 'p50'), ('latency_p99_ms', 'p99'), ('latency_max_ms', 'max'),
+            ('callback_latency_p99_ms', 'p99 at the Python callback'))
+    for j, (key, name) in enumerate(bars):
+        ax.bar(x + 0.2 * (j - 1.5), [r[key] for r in rows], 0.2, label=name,
+               hatch='//' if key.startswith('callback') else None)
     ax.axhline(10.0, color='k', ls='--', lw=1, label='target p99 10 ms')
     ax.set_xticks(x)
     ax.set_xticklabels(labels)
@@ -401,8 +403,9 @@ def _print_loop(result: Dict) -> None:
     for r in result['loop']:
         print(f'{r["medium"]:5s} {r["rate_hz"]:4g} Hz {r["points"]} pts: latency p50 '
               f'{r["latency_p50_ms"]} ms p99 {r["latency_p99_ms"]} ms max '
-              f'{r["latency_max_ms"]} ms; dropped {r["dropped_cycles"]}/{r["cycles"]}; '
-              f'CPU share {r["cpu_share"]}')
+              f'{r["latency_max_ms"]} ms (at the Python callback: p99 '
+              f'{r["callback_latency_p99_ms"]} ms); dropped {r["dropped_cycles"]}/'
+              f'{r["cycles"]}; CPU share {r["cpu_share"]}; host steal {r["host_steal_ms"]} ms')
 
 
 def _run_suite(suite: str, args) -> Dict:

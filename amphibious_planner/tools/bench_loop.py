@@ -8,17 +8,27 @@ the chosen rate a 10 000-point obstacle cloud and then an odometry message, and 
 when each ``cmd_vel`` arrives.  The planner runs one cycle per odometry message
 (``cycle_on_odometry``), so every odometry message must cause exactly one command before
 the next one: the first ``cmd_vel`` after odometry i (and before i + 1) is its answer,
-latency = arrival - publish (both on this process's monotonic clock, so DDS transport,
-deserialisation, the planner cycle and the way back are all inside it).  An odometry
-message without an answer is a dropped cycle.  CPU share = CPU time of each process over
-the measured wall time (1.0 = one core), from ``/proc/<pid>/stat``.
+latency = arrival - publish, so DDS transport, deserialisation, the planner cycle and the
+way back are all inside it.  Arrival is the time this process's DDS reader received the
+command (the middleware's reception stamp, what a motor driver in C++ would see);
+``callback_latency_*`` and ``callback_dropped_cycles`` use the moment this Python
+process's callback ran instead, which adds its executor's 0.1-0.4 ms and any stall of this
+process.  Both are on the wall clock (the reception stamp is), read as ns.  An odometry
+message without an answer is a dropped cycle.  The publisher keeps its rate like a sensor
+does: if this process is held up by more than half a period it starts the schedule again
+from now instead of sending the missed messages in a burst (counted in
+``late_publishes``), and its garbage collector is off while it measures.  CPU share =
+CPU time of each process over the measured wall time (1.0 = one core), from
+``/proc/<pid>/stat``; ``host_steal_ms`` is the time a hypervisor took the machine's CPUs
+away during the measurement (``/proc/stat``), which shows up as stalls of tens of ms.
 """
 
+import gc
 import os
 import random
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -34,6 +44,16 @@ def _cpu_seconds(pid: int) -> float:
     with open(f'/proc/{pid}/stat', 'r') as f:
         fields = f.read().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def _steal_seconds() -> float:
+    """CPU time the hypervisor took from this machine's CPUs (Linux /proc/stat), s."""
+    try:
+        with open('/proc/stat', 'r') as f:
+            fields = f.readline().split()
+        return int(fields[8]) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return float('nan')
 
 
 def measure(medium: str, rate_hz: float, cycles: int, points: int,
@@ -58,14 +78,14 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('bench_loop', context=context)
-    arrivals: List[float] = []
+    arrivals: List[Tuple[int, int]] = []    # (DDS reception, callback), wall-clock ns
     status = {'value': ''}
     lock = threading.Lock()
 
-    def on_cmd(_msg):
-        t = time.perf_counter()
+    def on_cmd(_msg, info):
+        t = time.time_ns()
         with lock:
-            arrivals.append(t)
+            arrivals.append((info['received_timestamp'], t))
 
     seen = set()
 
@@ -123,26 +143,36 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
         # (0.25 s) at 20 Hz, and a loaded machine saw odometry_stale in the measurement
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
         cpu0['bench (publisher)'] = time.process_time()
+        steal0 = _steal_seconds()
         with lock:
             arrivals.clear()
         seen.clear()
         sent = []
+        late = 0
+        gc.collect()
+        gc.disable()        # this process's own collections must not delay a publish
         w0 = time.perf_counter()
         next_t = w0
         for i in range(cycles):
             now = time.perf_counter()
             if next_t > now:
                 time.sleep(next_t - now)
+            elif now - next_t > 0.5 * period:
+                # this process was held up: keep the rate instead of sending a burst that
+                # a 20 Hz sensor never would (and that the planner rightly thins)
+                late += 1
+                next_t = now
             if i % int(rate_hz) == 0:
                 send_pressure()
             cloud_pub.publish(points_to_cloud(cloud_pts, stamp(), 'odom'))
-            sent.append(time.perf_counter())
+            sent.append(time.time_ns())
             odom_pub.publish(state_to_odom(np.array([0.0, 0.0, z]), 0.0, 0.0, 0.0, 0.0,
                                            stamp(), 'odom', 'base_link'))
             next_t += period
             if progress and i % 50 == 0:
                 progress(i, cycles, f'loop {medium} {rate_hz:g} Hz')
         row['final_status'] = status['value']       # before the inputs stop
+        row['late_publishes'] = late
         row['statuses'] = sorted(seen | {status['value']})
         time.sleep(max(0.3, 2 * period))
         wall = time.perf_counter() - w0
@@ -150,10 +180,17 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
         cpu['bench (publisher)'] = round((time.process_time() - cpu0['bench (publisher)'])
                                          / wall, 3)
         with lock:
-            got = np.array(arrivals)
-        row.update(_pair(np.array(sent), got))
+            got = np.array(arrivals, dtype=np.int64).reshape(-1, 2)
+        sent_ns = np.array(sent, dtype=np.int64)
+        row.update(_pair(sent_ns, np.sort(got[:, 0])))
+        behind = _pair(sent_ns, np.sort(got[:, 1]))
+        row.update({f'callback_{k}': behind[k] for k in (
+            'dropped_cycles', 'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms')})
         row['cpu_share'] = cpu
+        # a virtual machine's CPUs can be taken away for tens of ms: that shows here
+        row['host_steal_ms'] = round(1e3 * (_steal_seconds() - steal0), 1)
     finally:
+        gc.enable()
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -163,14 +200,19 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
 
 
 def _pair(sent: np.ndarray, got: np.ndarray) -> Dict:
-    """Match each odometry publish time with the first command before the next publish."""
+    """
+    Match each odometry publish with the first command before the next publish.
+
+    :param sent: publish times, ns, increasing.
+    :param got: command arrival times, ns, sorted (same clock).
+    """
     bounds = np.append(sent[1:], np.inf)
     idx = np.searchsorted(got, sent)            # first arrival at or after each publish
     lat = []
     dropped = 0
     for i, k in enumerate(idx):
         if k < len(got) and got[k] < bounds[i]:
-            lat.append(1e3 * (got[k] - sent[i]))
+            lat.append(1e-6 * float(got[k] - sent[i]))
         else:
             dropped += 1
     a = np.array(lat) if lat else np.array([np.nan])
@@ -194,6 +236,7 @@ def run_loop(quick: bool, scene, out: str, progress=None, cycles: Optional[int] 
     worst20 = [r for r in rows if r['rate_hz'] == 20.0]
     figures = {
         'latency_p99_ms_max': max(r['latency_p99_ms'] for r in rows),
+        'callback_latency_p99_ms_max': max(r['callback_latency_p99_ms'] for r in rows),
         'dropped_cycles_20hz': sum(r['dropped_cycles'] for r in worst20),
         'planner_cpu_share_20hz_max': max(r['cpu_share']['planner'] for r in worst20),
     }
