@@ -308,9 +308,10 @@ class HybridPlanner:
         keep = np.isfinite(cloud).all(axis=1)
         keep &= np.abs(cloud[:, 2] - q[2]) <= self.config.land_height_band
         keep &= (np.abs(cloud[:, :2] - q[None, :2]) <= 2.0 * reach).all(axis=1)
+        xy = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
         if g.memory_s <= 0.0:
-            return cloud[keep, :2]
-        return self.memory.update(cloud[keep, :2], t, q[:2], g.resolution, g.memory_s, reach)
+            return xy
+        return self.memory.update(xy, t, q[:2], g.resolution, g.memory_s, reach)
 
     def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
                       replan: bool = False) -> Optional[GuidePath]:
