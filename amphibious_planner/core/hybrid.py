@@ -24,6 +24,7 @@ from typing import Optional
 
 import numpy as np
 
+from .columns import rows_all
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
@@ -278,9 +279,9 @@ class HybridPlanner:
         """Land view for the wavefront grid: the cloud in the band plus the memory, (M, 2)."""
         g = self.config.guide
         reach = g.radius + g.resolution
-        keep = np.isfinite(cloud).all(axis=1)
+        keep = rows_all(np.isfinite(cloud))
         keep &= np.abs(cloud[:, 2] - q[2]) <= self.config.land_height_band
-        keep &= (np.abs(cloud[:, :2] - q[None, :2]) <= 2.0 * reach).all(axis=1)
+        keep &= rows_all(np.abs(cloud[:, :2] - q[None, :2]) <= 2.0 * reach)
         xy = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
         if g.memory_s <= 0.0:
             return xy

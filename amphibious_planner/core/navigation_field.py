@@ -36,6 +36,8 @@ from scipy import sparse
 from scipy.ndimage import binary_dilation, distance_transform_edt
 from scipy.sparse.csgraph import dijkstra
 
+from .columns import rows_all
+
 #: Extra cost per metre inside cells where the robot would touch an obstacle: such cells
 #: are passable only to leave them (the robot may already be inside after noise).
 BLOCKED_COST = 1000.0
@@ -69,7 +71,7 @@ class GuidePath:
         """Grid clearance at (K, 2) points (inf outside the grid)."""
         n = self.clearance.shape[0]
         ij = _cells(xy, self.resolution, self.origin)
-        ok = ((ij >= 0) & (ij < n)).all(axis=1)
+        ok = rows_all((ij >= 0) & (ij < n))
         out = np.full(len(ij), np.inf)
         out[ok] = self.clearance[ij[ok, 0], ij[ok, 1]]
         return out
@@ -138,7 +140,7 @@ class ObstacleMemory:
         w = int(math.ceil(2.0 * reach / res)) + 1
         c0 = _cells(centre, res) - w
         ij = _cells(points_xy, res) - c0
-        ij = ij[((ij >= 0) & (ij <= 2 * w)).all(axis=1)]
+        ij = ij[rows_all((ij >= 0) & (ij <= 2 * w))]
         hit = np.zeros((2 * w + 1, 2 * w + 1), dtype=bool)
         hit[ij[:, 0], ij[:, 1]] = True
         cells = np.argwhere(hit) + c0                   # row-major: already sorted
@@ -156,7 +158,7 @@ class ObstacleMemory:
             keys, stamps = keys[order], stamps[order]
         xy = _centres(keys, res)
         keep = (stamps >= t - memory_s) & \
-            (np.abs(xy - np.asarray(centre, float)[None, :]) <= 2.0 * reach).all(axis=1)
+            rows_all(np.abs(xy - np.asarray(centre, float)[None, :]) <= 2.0 * reach)
         self.keys, self.stamps = keys[keep], stamps[keep]
         return xy[keep]
 
@@ -216,7 +218,7 @@ class NavigationField:
         occ = np.zeros((n, n), dtype=bool)
         if len(points_xy):
             ij = _cells(points_xy, res, origin)
-            ok = ((ij >= 0) & (ij < n)).all(axis=1)
+            ok = rows_all((ij >= 0) & (ij < n))
             occ[ij[ok, 0], ij[ok, 1]] = True
         if occ.any():
             clearance = distance_transform_edt(~occ) * res - robot_radius
@@ -230,7 +232,7 @@ class NavigationField:
             # Near-equal routes around an obstacle must not flip from cycle to cycle: the
             # corridor of the last path is cheaper by the hysteresis fraction.
             ij = _cells(self._prev, res, origin)
-            ij = ij[((ij >= 0) & (ij < n)).all(axis=1)]
+            ij = ij[rows_all((ij >= 0) & (ij < n))]
             mask = np.zeros((n, n), dtype=bool)
             mask[ij[:, 0], ij[:, 1]] = True
             mask = binary_dilation(mask, iterations=2)
@@ -238,7 +240,11 @@ class NavigationField:
         cost = (cost + BLOCKED_COST * (clearance < margin)).ravel()
 
         (rows, cols, lens, indptr), border = self._grid(n)
-        weights = res * lens * 0.5 * (cost[rows] + cost[cols])
+        # edge weight = length x mean cost of its two cells, in place over ~100 000 edges
+        weights = np.take(cost, rows)
+        weights += np.take(cost, cols)
+        weights *= lens
+        weights *= 0.5 * res
         src = n * n
         tij = _cells(target_xy, res, origin)
         if ((tij >= 0) & (tij < n)).all():

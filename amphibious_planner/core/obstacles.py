@@ -22,6 +22,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .columns import rows_all
+
 #: Largest grouping grid labelled densely (bool cells: 4 MB).
 DENSE_GRID_CELLS = 4_000_000
 _NEIGHBOURHOOD = np.ones((3, 3, 3), dtype=bool)
@@ -170,7 +172,7 @@ class ObstacleSet:
         if center is not None and crop_radius is not None and len(pts):
             pts = _crop(pts, np.asarray(center, float), float(crop_radius), plane_band)
         else:
-            pts = pts[np.isfinite(pts).all(axis=1)]
+            pts = pts[rows_all(np.isfinite(pts))]
         self.points, self.counts = voxel_reduce(pts, voxel_size)
         self.labels = group_obstacles(self.points, merge_distance)
         self.obstacle_count = int(self.labels.max()) + 1 if len(self.labels) else 0
