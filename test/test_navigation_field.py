@@ -1,7 +1,9 @@
 """Wavefront guidance on land: paths through gaps, out of traps, memory and hysteresis."""
 
-from amphibious_planner.core.navigation_field import (carrot, GuideParams, NavigationField,
+from amphibious_planner.core.navigation_field import (carrot, cell_means, grid_clearance,
+                                                      GuideParams, NavigationField,
                                                       ObstacleMemory)
+from amphibious_planner.core.perception import sample_cylinder
 from amphibious_planner.core.simulation import simulate, SimulationSettings
 from amphibious_planner.tools.bench_worlds import generate
 import numpy as np
@@ -101,8 +103,59 @@ def test_memory_cells_keep_negative_coordinates():
     mem = ObstacleMemory()
     pts = np.array([[-3.2, -0.7], [2.1, -4.4], [-0.05, 0.05]])
     out = mem.update(pts, 0.0, np.zeros(2), 0.1, 10.0, 8.0)
-    for p in pts:
-        assert np.min(np.linalg.norm(out - p, axis=1)) <= 0.0708
+    for p in pts:                                    # one point per cell: kept as seen
+        assert np.min(np.linalg.norm(out - p, axis=1)) <= 1e-9
+
+
+def test_grid_clearance_is_the_best_quarter_cell_exactly_where_it_decides_touching():
+    rng = np.random.default_rng(4)
+    pts = rng.uniform(-3.0, 3.0, (300, 2))
+    n, res, margin = 61, 0.1, 0.05
+    origin = np.array([-3.0, -3.0])
+    c = grid_clearance(pts, origin, n, res, R, margin)
+    ii, jj = np.meshgrid(np.arange(n), np.arange(n), indexing='ij')
+    centres = origin + res * np.stack([ii.ravel(), jj.ravel()], axis=1)
+    quarters = centres[:, None, :] + res * np.array([[-.25, -.25], [-.25, .25], [.25, -.25],
+                                                     [.25, .25]])[None]
+    d = np.linalg.norm(quarters[:, :, None, :] - pts[None, None, :, :], axis=3).min(axis=2)
+    best = (d.max(axis=1) - R).reshape(n, n)
+    h = 0.5 * np.sqrt(2.0) * res
+    assert np.all(np.abs(c - best) <= 1.5 * h + 1e-9)   # the grid value, everywhere
+    assert (np.abs(best - margin) <= 0.02).sum() > 50  # many cells are close calls
+    assert np.array_equal(c < margin, best < margin)   # all decided as the exact values
+    exact = np.abs(c - best) <= 1e-9
+    assert exact[np.abs(c - margin) <= h].all()     # close calls carry the exact value
+
+
+@pytest.mark.parametrize('offset', [0.0, 0.02, 0.04, 0.05, 0.06, 0.08])
+def test_path_takes_the_narrowest_barn_gap_wherever_the_grid_falls(offset):
+    # BARN's narrowest gaps: 2 x 0.375 m between cylinder surfaces (r = 0.075), i.e. 7.5 cm
+    # each side of a 0.3 m robot; the dynamic window's margin is 5 cm.  The cell edges
+    # must not close it, for any position of the gap within a cell.
+    y0 = 0.3 + offset
+    half = 0.375 + 0.075
+    xy = np.vstack([sample_cylinder(np.array([1.5 + offset, y0 + s * half]), 0.075, 0.0,
+                                    0.0, 0.05)[:, :2] for s in (-1, 1)]
+                   + [wall([1.5 + offset, y0 + s * (half + 0.15)],
+                           [1.5 + offset, y0 + s * 3.5]) for s in (-1, 1)])
+    pts = cell_means(xy, 0.05, np.zeros(2), 8.0)[1]     # what the planner plans over
+    path = NavigationField().path(pts, np.array([0.0, y0]), np.array([4.0, y0]), R, 1.0,
+                                  P, margin=0.05)
+    assert path.length_to_go < 4.5                   # straight through, no detour
+    assert path.clearance_at(path.points).min() >= 0.05
+
+
+def test_cell_means_keep_where_the_points_are_within_a_cell():
+    pts = np.array([[0.01, 0.01], [0.03, 0.04], [0.26, -0.11]])
+    keys, means = cell_means(pts, 0.05, np.zeros(2), 1.0)
+    assert len(keys) == 2
+    np.testing.assert_allclose(sorted(means.tolist()), [[0.02, 0.025], [0.26, -0.11]])
+    mem = ObstacleMemory()
+    out = mem.update(pts, 0.0, np.zeros(2), 0.05, 10.0, 4.0)
+    np.testing.assert_allclose(sorted(out.tolist()), [[0.02, 0.025], [0.26, -0.11]])
+    out = mem.update(np.array([[0.04, 0.02]]), 1.0, np.zeros(2), 0.05, 10.0, 4.0)
+    np.testing.assert_allclose(sorted(out.tolist()), [[0.04, 0.02], [0.26, -0.11]])
+    assert mem.learned == 0                          # the same cell, seen again
 
 
 @pytest.mark.parametrize('family,seed', [('u_trap', 2), ('narrow_gap', 5),

@@ -28,8 +28,8 @@ from .columns import rows_all
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
-from .navigation_field import (carrot, GuideParams, GuidePath, NavigationField,
-                               ObstacleMemory)
+from .navigation_field import (carrot, cell_means, GuideParams, GuidePath,
+                               NavigationField, ObstacleMemory)
 from .obstacles import ObstacleSet
 from .potentials import FieldForces
 
@@ -276,7 +276,7 @@ class HybridPlanner:
         return False
 
     def _guide_points(self, cloud: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
-        """Land view for the wavefront grid: the cloud in the band plus the memory, (M, 2)."""
+        """Land view for the wavefront: voxel means of the cloud in the band and the memory."""
         g = self.config.guide
         reach = g.radius + g.resolution
         keep = rows_all(np.isfinite(cloud))
@@ -284,8 +284,8 @@ class HybridPlanner:
         keep &= rows_all(np.abs(cloud[:, :2] - q[None, :2]) <= 2.0 * reach)
         xy = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
         if g.memory_s <= 0.0:
-            return xy
-        return self.memory.update(xy, t, q[:2], g.resolution, g.memory_s, reach)
+            return cell_means(xy, self.config.voxel_size, q[:2], 2.0 * reach)[1]
+        return self.memory.update(xy, t, q[:2], self.config.voxel_size, g.memory_s, reach)
 
     def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
                       replan: bool = False) -> Optional[GuidePath]:

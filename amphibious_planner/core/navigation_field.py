@@ -7,12 +7,15 @@ narrower than the repulsion's reach) is a local minimum it can only leave throug
 goals, and with a 3 m sensor those are placed blind.  On land the hybrid planner can do
 better at little cost, the way ``dwa_local_planner`` scores against a grid wavefront:
 
-1. the obstacle points within ``land_height_band`` of the robot are rasterised onto a
-   square grid of half side ``guide.radius`` centred on the robot;
-2. each cell's clearance c (Euclidean distance transform minus the robot radius) gives its
-   traversal cost  1 + w * max(0, 1 - c/rho0)^2  (the repulsion's reach rho0 shapes the
-   cost, as it shapes U_rep), plus a large constant where c is below the dynamic window's
-   safety margin (the robot would touch);
+1. the obstacle points within ``land_height_band`` of the robot (one mean per voxel, with
+   the ones seen in the last ``guide.memory_s``) are rasterised onto a square grid of
+   half side ``guide.radius`` around the robot, on a fixed lattice;
+2. each cell's clearance c (distance to the nearest point minus the robot radius: the
+   Euclidean distance transform, made exact at quarter-cell resolution wherever it
+   decides whether the robot touches, :func:`grid_clearance`) gives its traversal cost
+   1 + w * max(0, 1 - c/rho0)^2  (the repulsion's reach rho0 shapes the cost, as it
+   shapes U_rep), plus a large constant where c is below the dynamic window's safety
+   margin (the robot would touch);
 3. Dijkstra from the target over the 8-connected grid: the target's cell if it lies in the
    grid, else every border cell with the straight-line distance from there to the target
    (unknown space beyond the grid is assumed free);
@@ -35,6 +38,7 @@ import numpy as np
 from scipy import sparse
 from scipy.ndimage import binary_dilation, distance_transform_edt
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from .columns import rows_all
 
@@ -109,15 +113,18 @@ def _edges(n: int):
 
 class ObstacleMemory:
     """
-    Obstacle cells seen in the last ``memory_s`` seconds, in the planning (odometry) frame.
+    Obstacle points seen in the last ``memory_s`` seconds, in the planning (odometry) frame.
 
     The wavefront plans over what the robot has seen recently, not only what is in view:
     with a range-limited sensor a wall that has dropped out of view would otherwise open
-    again and the path would flip back and forth around it.  One point per cell of the
-    grid resolution, stamped with when it was last seen; cells older than ``memory_s``
-    are forgotten (a moved obstacle leaves a ghost for at most that long), and so are
-    cells beyond twice the grid's reach, so the memory stays bounded.  The dynamic window
-    checks collisions against the live cloud only.
+    again and the path would flip back and forth around it.  One point per cell of size
+    ``res`` (the planner's voxel): the mean of the points last seen in that cell, stamped
+    with when it was seen, on the same lattice as the dynamic window's voxels, so the
+    wavefront's clearances agree with the window's to the voxel (a cell-centre memory
+    moved every obstacle by up to half a grid cell and closed gaps the robot fits
+    through).  Cells older than ``memory_s`` are forgotten (a moved obstacle leaves a ghost
+    for at most that long), and so are cells beyond twice the grid's reach, so the memory
+    stays bounded.  The dynamic window checks collisions against the live cloud only.
     """
 
     def __init__(self):
@@ -127,50 +134,63 @@ class ObstacleMemory:
         """Forget everything (clock jumped back)."""
         self.keys = np.zeros(0, dtype=np.int64)
         self.stamps = np.zeros(0)
+        self.points = np.zeros((0, 2))
         self._res = None
         self.learned = 0            # cells not in memory before the last update
 
     def update(self, points_xy: np.ndarray, t: float, centre: np.ndarray, res: float,
                memory_s: float, reach: float) -> np.ndarray:
-        """Add the points seen at ``t``; return the remembered cell centres, (K, 2)."""
+        """Add the points seen at ``t``; return the remembered points, (K, 2)."""
         if self._res != res or (len(self.stamps) and t < self.stamps.max()):
             self.clear()
             self._res = res
-        # Distinct cells by scattering into a window around the robot (no sort of N).
-        w = int(math.ceil(2.0 * reach / res)) + 1
-        c0 = _cells(centre, res) - w
-        ij = _cells(points_xy, res) - c0
-        ij = ij[rows_all((ij >= 0) & (ij <= 2 * w))]
-        hit = np.zeros((2 * w + 1, 2 * w + 1), dtype=bool)
-        hit[ij[:, 0], ij[:, 1]] = True
-        cells = np.argwhere(hit) + c0                   # row-major: already sorted
-        new = (cells[:, 0] << 32) + (cells[:, 1] & 0xFFFFFFFF)
-        keys, stamps = self.keys, self.stamps.copy()          # keys stay sorted
+        new, means = cell_means(points_xy, res, centre, 2.0 * reach)
+        keys, stamps, pts = self.keys, self.stamps.copy(), self.points.copy()
         pos = np.minimum(np.searchsorted(keys, new), max(len(keys) - 1, 0))
         seen = (keys[pos] == new) if len(keys) else np.zeros(len(new), dtype=bool)
         stamps[pos[seen]] = float(t)
-        added = new[~seen]
-        self.learned = int(len(added))
-        if len(added):
-            keys = np.concatenate([keys, added])
-            stamps = np.concatenate([stamps, np.full(len(added), float(t))])
+        pts[pos[seen]] = means[seen]
+        added = ~seen
+        self.learned = int(np.count_nonzero(added))
+        if self.learned:
+            keys = np.concatenate([keys, new[added]])      # keys stay sorted
+            stamps = np.concatenate([stamps, np.full(self.learned, float(t))])
+            pts = np.concatenate([pts, means[added]])
             order = np.argsort(keys, kind='stable')
-            keys, stamps = keys[order], stamps[order]
-        xy = _centres(keys, res)
+            keys, stamps, pts = keys[order], stamps[order], pts[order]
         keep = (stamps >= t - memory_s) & \
-            rows_all(np.abs(xy - np.asarray(centre, float)[None, :]) <= 2.0 * reach)
-        self.keys, self.stamps = keys[keep], stamps[keep]
-        return xy[keep]
+            rows_all(np.abs(pts - np.asarray(centre, float)[None, :]) <= 2.0 * reach)
+        self.keys, self.stamps, self.points = keys[keep], stamps[keep], pts[keep]
+        return self.points
 
     def __len__(self) -> int:
         return len(self.keys)
 
 
-def _centres(keys: np.ndarray, res: float) -> np.ndarray:
-    i = keys >> 32
-    j = (keys & 0xFFFFFFFF).astype(np.int64)
-    j = np.where(j >= 1 << 31, j - (1 << 32), j)
-    return res * np.stack([i, j], axis=1).astype(float)
+def cell_means(points_xy: np.ndarray, res: float, centre: np.ndarray,
+               half_side: float):
+    """
+    Reduce points within ``half_side`` (per axis) of ``centre`` to one mean per cell.
+
+    Cells are ``floor(xy / res)`` (the lattice of :func:`obstacles.voxel_reduce`).
+
+    :return: (int64 cell keys (K,), mean points (K, 2)).
+    """
+    w = int(math.ceil(half_side / res)) + 1
+    c0 = np.floor(np.asarray(centre, float) / res).astype(np.int64) - w
+    ij = np.floor(np.asarray(points_xy, float) / res).astype(np.int64) - c0
+    inside = rows_all((ij >= 0) & (ij <= 2 * w))
+    ij = np.compress(inside, ij, axis=0)
+    xy = np.compress(inside, points_xy, axis=0)
+    m = 2 * w + 1
+    flat, inverse, counts = np.unique(ij[:, 0] * m + ij[:, 1], return_inverse=True,
+                                      return_counts=True)
+    inverse = inverse.reshape(-1)
+    means = np.stack([np.bincount(inverse, weights=xy[:, 0], minlength=len(flat)),
+                      np.bincount(inverse, weights=xy[:, 1], minlength=len(flat))],
+                     axis=1) / counts[:, None]
+    i, j = flat // m + c0[0], flat % m + c0[1]
+    return (i << 32) + (j & 0xFFFFFFFF), means
 
 
 class NavigationField:
@@ -214,16 +234,10 @@ class NavigationField:
         """
         res = float(p.resolution)
         n = 2 * int(math.ceil(p.radius / res)) + 1
-        origin = np.asarray(start_xy, float) - (n // 2) * res     # centre of cell (0, 0)
-        occ = np.zeros((n, n), dtype=bool)
-        if len(points_xy):
-            ij = _cells(points_xy, res, origin)
-            ok = rows_all((ij >= 0) & (ij < n))
-            occ[ij[ok, 0], ij[ok, 1]] = True
-        if occ.any():
-            clearance = distance_transform_edt(~occ) * res - robot_radius
-        else:
-            clearance = np.full((n, n), np.inf)
+        # The grid sits on a fixed lattice (cell centres at multiples of res), the robot in
+        # its centre cell: obstacles fall into the same cells from one replan to the next.
+        origin = (np.floor(np.asarray(start_xy, float) / res + 0.5) - n // 2) * res
+        clearance = grid_clearance(points_xy, origin, n, res, robot_radius, margin)
         near = np.clip(1.0 - clearance / max(rho0, 1e-6), 0.0, 1.0)
         cost = 1.0 + p.cost_weight * near * near
         target_xy = np.asarray(target_xy, float)
@@ -274,6 +288,55 @@ class NavigationField:
         self._prev, self._prev_target = pts, target_xy.copy()
         return GuidePath(pts, to_go, bool(clearance.ravel()[start] < margin), clearance,
                          origin, res)
+
+
+def grid_clearance(points_xy: np.ndarray, origin: np.ndarray, n: int, res: float,
+                   robot_radius: float, margin: float) -> np.ndarray:
+    """
+    Clearance of every cell (distance to the nearest point minus the robot radius), m.
+
+    A cell's clearance is the best one the robot finds in it: the largest of the exact
+    clearances at the centres of its four quarter cells.  The Dijkstra runs on cells of
+    ``res``, but whether the robot touches is decided at ``res / 2``: BARN's narrowest
+    gaps leave 7.5 cm either side of a 0.3 m robot, 2.5 cm over the dynamic window's
+    5 cm margin, so the free corridor through them is 5 cm wide and a 10 cm lattice
+    of test points straddles it half the time.
+
+    The Euclidean distance transform of the occupied cells gives every cell's value to
+    within h + q (h: half a cell diagonal, where in its cell a point lies; q: a quarter
+    cell diagonal, how far the quarter centres are from the cell centre); only the cells
+    where that error could flip "the robot touches" (value within that of ``margin``)
+    get exact values from a k-d tree of the points.  Elsewhere the grid value only
+    shapes the cost.
+
+    :return: (n, n) clearance, m; inf everywhere without points.
+    """
+    h = 0.5 * math.sqrt(2.0) * res + 1e-9
+    q = 0.5 * h
+    reach = robot_radius + margin + 2.0 * (h + q)     # farthest exact distance needed
+    pts = np.asarray(points_xy, float).reshape(-1, 2)
+    ij = _cells(pts, res, origin)
+    k = int(math.ceil(reach / res))
+    near = rows_all((ij >= -k) & (ij < n + k))       # in the grid or within reach of it
+    pts, ij = np.compress(near, pts, axis=0), np.compress(near, ij, axis=0)
+    inside = rows_all((ij >= 0) & (ij < n))
+    if not inside.any():
+        return np.full((n, n), np.inf)
+    occ = np.zeros((n, n), dtype=bool)
+    occ[ij[inside, 0], ij[inside, 1]] = True
+    clearance = distance_transform_edt(~occ) * res - robot_radius
+    flat = clearance.ravel()
+    band = np.flatnonzero((flat >= margin - h - q) & (flat <= margin + h))
+    if len(band):
+        centres = origin + res * np.stack([band // n, band % n], axis=1)
+        quarters = (centres[:, None, :] + _QUARTERS[None, :, :] * res).reshape(-1, 2)
+        d, _ = cKDTree(pts).query(quarters, distance_upper_bound=reach)
+        flat[band] = np.minimum(d.reshape(-1, 4).max(axis=1), reach) - robot_radius
+    return clearance
+
+
+#: Offsets of a cell's quarter-cell centres, in cells.
+_QUARTERS = np.array([[-0.25, -0.25], [-0.25, 0.25], [0.25, -0.25], [0.25, 0.25]])
 
 
 def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarray:
