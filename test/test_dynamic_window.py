@@ -167,6 +167,26 @@ def test_escape_mode_lets_robot_leave_the_margin():
     assert res.command[0] == pytest.approx(0.0, abs=1e-9)    # may only turn on the spot
 
 
+def test_escape_mode_turns_toward_the_way_out_not_the_target():
+    # Inside the margin, facing the wall with the target beyond it: only turns on the spot
+    # are admissible and they all end where the robot is.  Ranking them by the target's
+    # bearing held a BARN robot still for 80 s; it must turn away and drive out.
+    lim = DynamicLimits.for_medium('land')
+    wall = np.stack([np.full(81, 0.34), np.linspace(-2, 2, 81), np.zeros(81)], axis=1)
+    obs = ObstacleSet(wall, 0.05, 0.15)
+    target = np.array([3.0, 0.3, 0.0])
+    pos, yaw, v, w = np.zeros(3), 0.1, 0.0, 0.0
+    for _ in range(600):                              # 60 s
+        res = plan_window(RobotState(pos, yaw, v, w), lim, obs, target, DwaParams(), DT,
+                          0.3, True)
+        v, w = float(res.command[0]), float(res.command[1])
+        yaw += w * DT
+        pos = pos + v * DT * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        if float(obs.distance(pos[None])[0]) - 0.3 >= DwaParams().safety_margin:
+            break
+    assert float(obs.distance(pos[None])[0]) - 0.3 >= DwaParams().safety_margin
+
+
 def test_empty_window_on_shrunk_limits_collapses_to_limit():
     lim = DynamicLimits.for_medium('land')
     state = RobotState(np.zeros(3), 0.0, v=0.23, w=0.31)   # still at water speed

@@ -333,9 +333,12 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
                            params.clearance_cap, planar, params.exact_clearance)
     free = free_distance(rc.collision, commands, params.rollout_dt)
     admissible = braking_admissible(commands, free, limits)
+    spot = None
     if escape:
         moved = np.linalg.norm(positions[:, -1, :] - state.position[None, :], axis=1)
         admissible &= (rc.clearance[:, -1] > here + 1e-3) | (moved < 1e-3)
+        if admissible.any() and (moved[admissible] < 1e-3).all():
+            spot = _turn_to_escape(state, yaws, admissible, obstacles, radius)
 
     heading = heading_term(positions, yaws, commands, target, planar, arrive_radius)
     dist = clearance_term(rc.clearance)
@@ -349,7 +352,10 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         scores = rc.clearance[:, -1] + 1e-3 * scores
     scores = np.where(admissible, scores, -np.inf)
 
-    if admissible.any():
+    if spot is not None:
+        index = spot
+        command = commands[index].copy()
+    elif admissible.any():
         index = int(np.argmax(scores))
         command = commands[index].copy()
     else:
@@ -357,6 +363,26 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         command = braking_command(state, window, target, planar)
     return WindowResult(command, index, window, commands, positions, yaws, admissible,
                         scores, heading, dist, vel, free)
+
+
+def _turn_to_escape(state: RobotState, yaws: np.ndarray, admissible: np.ndarray,
+                    obstacles: ObstacleSet, radius: float) -> int:
+    """
+    Pick the admissible turn on the spot that faces the way out fastest.
+
+    Inside the margin with every forward candidate getting closer, only turns are left,
+    and they all end where the robot is: the scores cannot tell them apart and a turn
+    toward the heading target (often the way in) would hold the robot there for good.
+    The way out is the bearing, of 16 around the robot, with the most clearance 0.1 m
+    out (planar: a robot that cannot back up gets there by turning first).
+    """
+    ang = np.linspace(-np.pi, np.pi, 16, endpoint=False)
+    probe = np.repeat(np.asarray(state.position, float)[None, :], len(ang), axis=0)
+    probe[:, 0] += 0.1 * np.cos(ang)
+    probe[:, 1] += 0.1 * np.sin(ang)
+    out = float(ang[int(np.argmax(obstacles.distance(probe)))])
+    err = np.abs((out - yaws[:, -1] + np.pi) % (2.0 * np.pi) - np.pi)
+    return int(np.argmin(np.where(admissible, err, np.inf)))
 
 
 def braking_command(state: RobotState, window: Window, target: np.ndarray,
