@@ -1,9 +1,12 @@
 """Wavefront guidance on land: paths through gaps, out of traps, memory and hysteresis."""
 
+from amphibious_planner.core.config import medium_limits, planner_config
+from amphibious_planner.core.dynamic_window import RobotState
+from amphibious_planner.core.hybrid import HybridPlanner
 from amphibious_planner.core.navigation_field import (carrot, cell_means, grid_clearance,
                                                       GuideParams, NavigationField,
                                                       ObstacleMemory)
-from amphibious_planner.core.perception import sample_cylinder
+from amphibious_planner.core.perception import sample_cylinder, SimulatedSensor
 from amphibious_planner.core.simulation import simulate, SimulationSettings
 from amphibious_planner.tools.bench_worlds import generate
 import numpy as np
@@ -166,3 +169,40 @@ def test_hybrid_with_guidance_crosses_trap_worlds(params, family, seed):
                    params['detector'], SimulationSettings(max_time_s=250.0))
     assert res.reached and not res.collided, res.status
     assert res.min_clearance_m > 0.0
+
+
+def test_periodic_replan_waits_for_finish_cycle_and_decides_the_same(params):
+    # The node calls finish_cycle() once the command is out, so odometry -> cmd_vel never
+    # waits for a periodic wavefront; simulate() does not call it and gets the same
+    # replan at the start of the next plan().  The commands must be identical.
+    world = generate('cluttered_forest', 3)
+    cfg = planner_config(params['planner'])
+    limits = medium_limits(params['dynamics'])['land']
+    sensor = SimulatedSensor(world)
+    planners = [HybridPlanner(cfg), HybridPlanner(cfg)]
+    inside = {'plan': False, 'replans': 0}
+    plan_path = planners[0]._guide.path
+
+    def counted(*a, **k):
+        inside['replans'] += inside['plan']
+        return plan_path(*a, **k)
+    planners[0]._guide.path = counted
+    for p in planners:
+        p.set_goal(world.goal)
+    pos, yaw, v, w = world.start.astype(float), float(world.start_yaw), 0.0, 0.0
+    periodic = 0
+    for k in range(300):
+        state = RobotState(pos.copy(), yaw, v, w)
+        cloud = sensor.sense(pos)
+        inside['plan'] = True
+        a = planners[0].plan(state, cloud, 'land', limits, 0.1 * k)
+        inside['plan'] = False
+        periodic += planners[0]._replan_due is not None
+        planners[0].finish_cycle()
+        b = planners[1].plan(state, cloud, 'land', limits, 0.1 * k)
+        np.testing.assert_array_equal(a.command, b.command)
+        v, w = float(a.command[0]), float(a.command[1])
+        yaw += w * 0.1
+        pos = pos + v * 0.1 * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    assert periodic >= 40                             # every 5th cycle, put off
+    assert inside['replans'] < periodic / 2           # only the urgent ones in the cycle

@@ -16,6 +16,14 @@ the ``planner`` node:
    goal itself);
 6. dynamic window under the *active* limits picks the command; it is clamped once more
    to the limits and checked finite before it leaves.
+
+On land the wavefront path is replanned every ``guide.replan_period``.  While the stored
+path can still be followed, that periodic replan is not done inside the cycle but put off
+until :meth:`HybridPlanner.finish_cycle`, which the node calls once the command is out
+(odometry -> ``cmd_vel`` latency then never contains a wavefront); a caller that does not
+call it gets the replan at the start of the next :meth:`~HybridPlanner.plan`.  Either way
+the path is built from the same cloud, pose and time, so the decisions do not depend on
+who calls it.  A new target, a robot off the path or a counteraction still replans at once.
 """
 
 from dataclasses import dataclass, field
@@ -109,6 +117,8 @@ class HybridPlanner:
         self.memory = ObstacleMemory()
         self._last_to_go: Optional[float] = None
         self._guide_last = None
+        self._replan_due = None     # (cloud, q, t, target): the put-off periodic replan
+        self._fresh_memory = False  # the stored path's memory news is not read yet
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -121,7 +131,23 @@ class HybridPlanner:
         self.memory.clear()
         self._blocked_since = None
         self._best_t = None
+        self._forget_path()
+
+    def _forget_path(self) -> None:
         self._guide_last = None
+        self._replan_due = None
+        self._fresh_memory = False
+
+    def finish_cycle(self) -> None:
+        """
+        Do the work the last cycle put off until after its command: the periodic replan.
+
+        Cheap when nothing is due; :meth:`plan` calls it first in case the caller did not.
+        """
+        due, self._replan_due = self._replan_due, None
+        if due is not None:
+            self._replan(*due)
+            self._fresh_memory = True
 
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
@@ -135,7 +161,7 @@ class HybridPlanner:
         self.goal = goal
         self.vgm.set_goal(goal)
         self._guide.forget()
-        self._guide_last = None
+        self._forget_path()
         self.unreachable = None
         self._blocked_since = None
         self._best_goal_dist = np.inf
@@ -152,6 +178,7 @@ class HybridPlanner:
         :param limits: the active limit set.
         :param t: time, s (for the progress monitor).
         """
+        self.finish_cycle()
         cfg = self.config
         zero = np.zeros(3)
         if self.goal is None:
@@ -294,23 +321,36 @@ class HybridPlanner:
 
         In between, the stored path is followed from the robot's nearest point on it; a
         new target, a clock jump or a robot more than two cells off the path replans at
-        once.
+        once.  When the period is over but the stored path can still be followed, it is
+        followed this cycle and the replan is left to :meth:`finish_cycle`.
         """
         cfg = self.config
         g = cfg.guide
         last = self._guide_last
         if not replan and last is not None:
             path, t_plan, aim = last
-            if t_plan <= t < t_plan + g.replan_period and \
-                    np.linalg.norm(aim - target[:2]) <= g.resolution:
+            if t_plan <= t and np.linalg.norm(aim - target[:2]) <= g.resolution:
                 follow = _remaining(path, q[:2], target[:2], 2.0 * g.resolution,
                                     cfg.dwa.safety_margin)
                 if follow is not None:
-                    self.memory.learned = 0
+                    if self._fresh_memory:
+                        self._fresh_memory = False  # news of the put-off replan: read now
+                    else:
+                        self.memory.learned = 0
+                    if t >= t_plan + g.replan_period:
+                        self._replan_due = (cloud, q.copy(), t, target.copy())
                     return follow
+        self._replan_due = None
+        self._fresh_memory = False
+        return self._replan(cloud, q, t, target)
+
+    def _replan(self, cloud: np.ndarray, q: np.ndarray, t: float,
+                target: np.ndarray) -> Optional[GuidePath]:
+        """Build and store the wavefront path from ``q`` toward ``target`` (time ``t``)."""
+        cfg = self.config
         points = self._guide_points(cloud, q, t)
-        path = self._guide.path(points, q[:2], target[:2], cfg.robot_radius, cfg.apf.rho0, g,
-                                cfg.dwa.safety_margin)
+        path = self._guide.path(points, q[:2], target[:2], cfg.robot_radius, cfg.apf.rho0,
+                                cfg.guide, cfg.dwa.safety_margin)
         self._guide_last = None if path is None else (path, t, target[:2].copy())
         return path
 

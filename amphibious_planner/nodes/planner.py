@@ -5,7 +5,9 @@ Subscriptions cache (with their receive time); a cycle reads a parameter snapsho
 that every input is fresh, runs
 :meth:`amphibious_planner.core.hybrid.HybridPlanner.plan` and publishes ``cmd_vel``
 (geometry_msgs/Twist, body frame), ``planner/plan`` (chosen rollout), ``planner/markers``,
-``planner/status`` and ``diagnostics``.  By default each odometry message runs a cycle
+``planner/status`` and ``diagnostics``; the work the planner can put off (the periodic
+wavefront replan, :meth:`~amphibious_planner.core.hybrid.HybridPlanner.finish_cycle`)
+runs after the command is out.  By default each odometry message runs a cycle
 (latency = compute time) and a timer at ``control_rate`` runs the cycle whenever odometry
 has not for 1.5 periods, so that stale odometry still stops the robot; with
 ``cycle_on_odometry:=false`` the timer runs every cycle.  Any stop reason (no goal, medium
@@ -406,6 +408,12 @@ class Planner(Node):
                 self._publish_debug(*debug)
             except Exception as e:  # noqa: B902 - debug output never stops the robot
                 self.get_logger().error(f'debug output failed: {e}', throttle_duration_sec=5.0)
+        try:
+            self._planner.finish_cycle()    # the put-off wavefront replan, if one is due
+        except Exception:  # noqa: B902 - the next cycle replans; the command is out
+            self.errors += 1
+            self.get_logger().error(f'replan failed: {traceback.format_exc(limit=3)}',
+                                    throttle_duration_sec=1.0)
         if status != self._status or self._last_status_pub is None or \
                 now - self._last_status_pub >= 1.0 or now < self._last_status_pub:
             if status != self._status and status in ('tracking', GOAL_REACHED):
