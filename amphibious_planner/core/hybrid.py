@@ -308,8 +308,8 @@ class HybridPlanner:
         reach = g.radius + g.resolution
         keep = rows_all(np.isfinite(cloud))
         keep &= np.abs(cloud[:, 2] - q[2]) <= self.config.land_height_band
-        keep &= rows_all(np.abs(cloud[:, :2] - q[None, :2]) <= 2.0 * reach)
         xy = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
+        # cell_means crops to 2 * reach around the robot
         if g.memory_s <= 0.0:
             return cell_means(xy, self.config.voxel_size, q[:2], 2.0 * reach)[1]
         return self.memory.update(xy, t, q[:2], self.config.voxel_size, g.memory_s, reach)

@@ -145,7 +145,8 @@ class ObstacleMemory:
             self.clear()
             self._res = res
         new, means = cell_means(points_xy, res, centre, 2.0 * reach)
-        keys, stamps, pts = self.keys, self.stamps.copy(), self.points.copy()
+        # stamps and points are updated in place: they are replaced below anyway
+        keys, stamps, pts = self.keys, self.stamps, self.points
         pos = np.minimum(np.searchsorted(keys, new), max(len(keys) - 1, 0))
         seen = (keys[pos] == new) if len(keys) else np.zeros(len(new), dtype=bool)
         stamps[pos[seen]] = float(t)
@@ -170,18 +171,20 @@ class ObstacleMemory:
 def cell_means(points_xy: np.ndarray, res: float, centre: np.ndarray,
                half_side: float):
     """
-    Reduce points within ``half_side`` (per axis) of ``centre`` to one mean per cell.
+    Reduce the points within ``half_side`` (per axis) of ``centre`` to one mean per cell.
 
-    Cells are ``floor(xy / res)`` (the lattice of :func:`obstacles.voxel_reduce`).
+    The crop is done here (callers need not; non-finite points fall out too).  Cells
+    are ``floor(xy / res)`` (the lattice of :func:`obstacles.voxel_reduce`).
 
     :return: (int64 cell keys (K,), mean points (K, 2)).
     """
+    centre = np.asarray(centre, float)
+    xy = np.asarray(points_xy, float).reshape(-1, 2)
+    xy = np.compress(rows_all(np.abs(xy - centre[None, :]) <= half_side), xy, axis=0)
+    # within half_side of the centre, a point's cell is within w cells of the centre's
     w = int(math.ceil(half_side / res)) + 1
-    c0 = np.floor(np.asarray(centre, float) / res).astype(np.int64) - w
-    ij = np.floor(np.asarray(points_xy, float) / res).astype(np.int64) - c0
-    inside = rows_all((ij >= 0) & (ij <= 2 * w))
-    ij = np.compress(inside, ij, axis=0)
-    xy = np.compress(inside, points_xy, axis=0)
+    c0 = np.floor(centre / res).astype(np.int64) - w
+    ij = np.floor(xy / res).astype(np.int64) - c0
     m = 2 * w + 1
     flat, inverse, counts = np.unique(ij[:, 0] * m + ij[:, 1], return_inverse=True,
                                       return_counts=True)
