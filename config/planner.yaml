@@ -70,7 +70,7 @@
       # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower.
       exact_clearance: false
     guide:
-      # Hybrid planner on land: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
+      # Hybrid planner: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
       enabled: true
       # Half side of the wavefront grid centred on the robot, m (about the sensor range). [0.5 .. 50]
       radius: 4.0
@@ -84,6 +84,8 @@
       hysteresis: 0.25
       # The wavefront is recomputed this often (0: every cycle); in between the robot follows the stored path.  A new target or straying from the path replans at once, s. [0 .. 10]
       replan_period: 0.5
+      # Under water the wavefront plans in the horizontal plane over the obstacle points within this height of the robot (it keeps its depth control to the field); 0 = the paper's 3-D force alone under water, m. [0 .. 10]
+      water_slice: 0.4
     # Control loop rate, Hz. [0.5 .. 200]
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

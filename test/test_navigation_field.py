@@ -1,4 +1,4 @@
-"""Wavefront guidance on land: paths through gaps, out of traps, memory and hysteresis."""
+"""Wavefront guidance: paths through gaps, out of traps, memory, hysteresis, under water."""
 
 from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import RobotState
@@ -159,6 +159,54 @@ def test_cell_means_keep_where_the_points_are_within_a_cell():
     out = mem.update(np.array([[0.04, 0.02]]), 1.0, np.zeros(2), 0.05, 10.0, 4.0)
     np.testing.assert_allclose(sorted(out.tolist()), [[0.04, 0.02], [0.26, -0.11]])
     assert mem.learned == 0                          # the same cell, seen again
+
+
+def test_cell_means_in_3d_one_mean_per_voxel_and_keys_that_tell_them_apart():
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-1.0, 1.0, (2000, 3)) + np.array([-30.0, 12.0, -1.5])
+    keys, means = cell_means(pts, 0.1, np.array([-30.0, 12.0, -1.5]), 2.0)
+    cells = np.floor(pts / 0.1).astype(np.int64)
+    uniq, inverse = np.unique(cells, axis=0, return_inverse=True)
+    assert len(keys) == len(np.unique(keys)) == len(uniq)
+    expect = np.stack([np.bincount(inverse.ravel(), weights=pts[:, a]) for a in range(3)],
+                      axis=1) / np.bincount(inverse.ravel())[:, None]
+    np.testing.assert_allclose(np.sort(means, axis=0), np.sort(expect, axis=0))
+    # the same cell gets the same key whatever the crop centre
+    k2, _ = cell_means(pts[:1], 0.1, np.array([-29.5, 12.4, -1.0]), 2.0)
+    assert k2[0] in keys
+
+
+def test_under_water_the_wavefront_sees_the_slice_at_the_robots_depth(params):
+    # A sphere seen 1.5 m below the robot while it swims over it is remembered, but is no
+    # obstacle at the robot's depth; once the robot is down there it is.
+    cfg = planner_config(params['planner'])
+    planner = HybridPlanner(cfg)
+    ball = np.array([2.0, 0.0, -2.0])
+    dirs = np.random.default_rng(1).normal(size=(400, 3))
+    cloud = ball + 0.4 * dirs / np.linalg.norm(dirs, axis=1)[:, None]
+    high = planner._guide_points(cloud, np.array([0.0, 0.0, -0.5]), 0.0, planar=False)
+    assert len(high) == 0
+    low = planner._guide_points(np.zeros((0, 3)), np.array([0.0, 0.0, -2.0]), 1.0,
+                                planar=False)
+    assert len(low) > 50                             # from memory, sliced at -2 +- 0.4
+    assert np.linalg.norm(low - ball[:2], axis=1).max() <= 0.4 + 1e-9
+    land = planner._guide_points(cloud, np.array([0.0, 0.0, -2.0]), 2.0, planar=True)
+    assert len(land) > 0 and len(planner.memory.points[0]) == 2   # a new medium: 2-D
+
+
+@pytest.mark.parametrize('slice_m,reaches', [(0.4, True), (0.0, False)])
+def test_under_water_guidance_leaves_the_minimum_the_3d_force_circles_in(params, slice_m,
+                                                                          reaches):
+    # shore_crossing_19: past the shore, two spheres at the fish's depth leave a gap the
+    # repulsion closes; the bare 3-D force (water_slice 0, the paper's planner) circles in
+    # front of it until the run is stuck, the wavefront in the depth slice goes through.
+    world = generate('shore_crossing', 19)
+    planner = dict(params['planner'])
+    planner['guide.water_slice'] = slice_m
+    res = simulate(world, 'hybrid', planner, params['dynamics'], params['detector'],
+                   SimulationSettings(max_time_s=200.0, stuck_time_s=60.0))
+    assert (res.reached and not res.collided) == reaches, res.status
+    assert res.min_clearance_m > 0.0
 
 
 @pytest.mark.parametrize('family,seed', [('u_trap', 2), ('narrow_gap', 5),

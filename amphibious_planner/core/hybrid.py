@@ -213,9 +213,10 @@ class HybridPlanner:
         target = goal
         path = None
         if self.use_apf:
-            guide_on = planar and cfg.guide.enabled
+            guide_on = cfg.guide.enabled and (planar or cfg.guide.water_slice > 0.0)
             if guide_on:
-                path = self._guide_follow(cloud, q, t, self.vgm.target_for(q, planar))
+                path = self._guide_follow(cloud, q, t, self.vgm.target_for(q, planar),
+                                          planar)
             forces, decision = self._field(q, goal, obstacles, t, planar, path)
             target = decision.target
             virtual = target.copy() if decision.virtual else None
@@ -230,11 +231,11 @@ class HybridPlanner:
             if decision.virtual:
                 status = ESCAPING
             if guide_on and decision.counteracted:
-                path = self._guide_follow(cloud, q, t, target, replan=True)
+                path = self._guide_follow(cloud, q, t, target, planar, replan=True)
             if path is not None:
                 aim = carrot(path, target[:2], cfg.dwa.lookahead)
                 heading_target = target if np.allclose(aim, target[:2]) else \
-                    np.array([aim[0], aim[1], q[2]])
+                    np.array([aim[0], aim[1], _aim_height(q, target, aim, path, planar)])
             else:
                 heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
         else:
@@ -282,7 +283,7 @@ class HybridPlanner:
         # ~1.5 ms to test; sensors see a few metres).
         blocked = goal_dist <= cfg.guide.radius + cfg.robot_radius and _goal_occupied(
             cloud, goal, cfg.robot_radius, cfg.land_height_band if planar else None)
-        if not blocked and path is not None and to_goal and \
+        if not blocked and planar and path is not None and to_goal and \
                 np.linalg.norm(path.points[-1] - goal[:2]) < path.resolution:
             # Cells next to the goal are the exact test's business (grid quantisation
             # must not turn a goal beside an obstacle into an unreachable one).
@@ -302,34 +303,54 @@ class HybridPlanner:
             return True
         return False
 
-    def _guide_points(self, cloud: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
-        """Land view for the wavefront: voxel means of the cloud in the band and the memory."""
-        g = self.config.guide
+    def _guide_points(self, cloud: np.ndarray, q: np.ndarray, t: float,
+                      planar: bool) -> np.ndarray:
+        """
+        Return the wavefront's view, (K, 2): voxel means of the cloud and memory in the slice.
+
+        On land the slice (``land_height_band``) is taken before the memory, which then
+        holds the flattened points; under water the memory holds 3-D means and the slice
+        (``guide.water_slice``) is taken at the robot's depth now, so obstacles seen above
+        or below while it dived do not close a passage at its present depth.
+        """
+        cfg = self.config
+        g = cfg.guide
         reach = g.radius + g.resolution
         keep = rows_all(np.isfinite(cloud))
-        keep &= np.abs(cloud[:, 2] - q[2]) <= self.config.land_height_band
-        xy = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
+        if planar:
+            keep &= np.abs(cloud[:, 2] - q[2]) <= cfg.land_height_band
+            pts = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
+            centre = q[:2]
+        else:
+            pts = np.compress(keep, cloud, axis=0)
+            centre = q
         # cell_means crops to 2 * reach around the robot
         if g.memory_s <= 0.0:
-            return cell_means(xy, self.config.voxel_size, q[:2], 2.0 * reach)[1]
-        return self.memory.update(xy, t, q[:2], self.config.voxel_size, g.memory_s, reach)
+            pts = cell_means(pts, cfg.voxel_size, centre, 2.0 * reach)[1]
+        else:
+            pts = self.memory.update(pts, t, centre, cfg.voxel_size, g.memory_s, reach)
+        if planar:
+            return pts
+        return np.compress(np.abs(pts[:, 2] - q[2]) <= g.water_slice, pts, axis=0)[:, :2]
 
     def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
-                      replan: bool = False) -> Optional[GuidePath]:
+                      planar: bool, replan: bool = False) -> Optional[GuidePath]:
         """
         Return the wavefront path toward ``target``, replanned every ``guide.replan_period``.
 
         In between, the stored path is followed from the robot's nearest point on it; a
         new target, a clock jump or a robot more than two cells off the path replans at
-        once.  When the period is over but the stored path can still be followed, it is
-        followed this cycle and the replan is left to :meth:`finish_cycle`.
+        once, and so does a change of medium.  When the period is over but the stored path
+        can still be followed, it is followed this cycle and the replan is left to
+        :meth:`finish_cycle`.
         """
         cfg = self.config
         g = cfg.guide
         last = self._guide_last
         if not replan and last is not None:
-            path, t_plan, aim = last
-            if t_plan <= t and np.linalg.norm(aim - target[:2]) <= g.resolution:
+            path, t_plan, aim, last_planar = last
+            if t_plan <= t and last_planar == planar and \
+                    np.linalg.norm(aim - target[:2]) <= g.resolution:
                 follow = _remaining(path, q[:2], target[:2], 2.0 * g.resolution,
                                     cfg.dwa.safety_margin)
                 if follow is not None:
@@ -338,20 +359,20 @@ class HybridPlanner:
                     else:
                         self.memory.learned = 0
                     if t >= t_plan + g.replan_period:
-                        self._replan_due = (cloud, q.copy(), t, target.copy())
+                        self._replan_due = (cloud, q.copy(), t, target.copy(), planar)
                     return follow
         self._replan_due = None
         self._fresh_memory = False
-        return self._replan(cloud, q, t, target)
+        return self._replan(cloud, q, t, target, planar)
 
     def _replan(self, cloud: np.ndarray, q: np.ndarray, t: float,
-                target: np.ndarray) -> Optional[GuidePath]:
+                target: np.ndarray, planar: bool) -> Optional[GuidePath]:
         """Build and store the wavefront path from ``q`` toward ``target`` (time ``t``)."""
         cfg = self.config
-        points = self._guide_points(cloud, q, t)
+        points = self._guide_points(cloud, q, t, planar)
         path = self._guide.path(points, q[:2], target[:2], cfg.robot_radius, cfg.apf.rho0,
                                 cfg.guide, cfg.dwa.safety_margin)
-        self._guide_last = None if path is None else (path, t, target[:2].copy())
+        self._guide_last = None if path is None else (path, t, target[:2].copy(), planar)
         return path
 
     def _field(self, q: np.ndarray, goal: np.ndarray, obstacles: ObstacleSet, t: float,
@@ -371,6 +392,8 @@ class HybridPlanner:
             # The remaining path grew because the memory learned an obstacle (or, without
             # memory, jumped in one cycle): new knowledge, not lack of progress.
             to_go = path.length_to_go
+            if not planar:
+                to_go = math.hypot(to_go, float(self.vgm.target_for(q, planar)[2] - q[2]))
             last = self._last_to_go
             grew = last is not None and to_go > last + 1e-3
             rebase = grew and (self.memory.learned > 0 or cfg.guide.memory_s <= 0.0
@@ -409,6 +432,22 @@ def _remaining(path: GuidePath, q_xy: np.ndarray, target_xy: np.ndarray, max_off
                   + np.linalg.norm(pts[-1] - target_xy))
     blocked = bool(path.clearance_at(q_xy[None, :])[0] < margin)
     return GuidePath(pts, to_go, blocked, path.clearance, path.origin, path.resolution)
+
+
+def _aim_height(q: np.ndarray, target: np.ndarray, aim_xy: np.ndarray, path: GuidePath,
+                planar: bool) -> float:
+    """
+    Height of a heading target on the wavefront path.
+
+    On land the robot's own; under water the target's depth is approached evenly along the
+    remaining path (the slope of the straight line there), so the wavefront steers in the
+    horizontal plane and the depth follows.
+    """
+    if planar:
+        return float(q[2])
+    ahead = float(np.linalg.norm(np.asarray(aim_xy, float) - q[:2]))
+    share = min(1.0, ahead / max(path.length_to_go, 1e-6))
+    return float(q[2] + share * (target[2] - q[2]))
 
 
 def _along(q: np.ndarray, force: np.ndarray, target: np.ndarray,

@@ -58,6 +58,7 @@ class GuideParams:
     memory_s: float = 60.0
     hysteresis: float = 0.25
     replan_period: float = 0.5
+    water_slice: float = 0.4
 
 
 @dataclass
@@ -130,21 +131,28 @@ class ObstacleMemory:
     def __init__(self):
         self.clear()
 
-    def clear(self) -> None:
-        """Forget everything (clock jumped back)."""
+    def clear(self, dim: int = 2) -> None:
+        """Forget everything (clock jumped back, new medium)."""
         self.keys = np.zeros(0, dtype=np.int64)
         self.stamps = np.zeros(0)
-        self.points = np.zeros((0, 2))
+        self.points = np.zeros((0, dim))
         self._res = None
         self.learned = 0            # cells not in memory before the last update
 
-    def update(self, points_xy: np.ndarray, t: float, centre: np.ndarray, res: float,
+    def update(self, points: np.ndarray, t: float, centre: np.ndarray, res: float,
                memory_s: float, reach: float) -> np.ndarray:
-        """Add the points seen at ``t``; return the remembered points, (K, 2)."""
-        if self._res != res or (len(self.stamps) and t < self.stamps.max()):
-            self.clear()
+        """
+        Add the points seen at ``t``; return the remembered points, (K, D).
+
+        Points are (N, 2) on land, (N, 3) under water (as ``centre``); a change of either
+        the dimension or ``res`` starts the memory afresh, as does a clock that went back.
+        """
+        dim = len(centre)
+        if self._res != res or self.points.shape[1] != dim or \
+                (len(self.stamps) and t < self.stamps.max()):
+            self.clear(dim)
             self._res = res
-        new, means = cell_means(points_xy, res, centre, 2.0 * reach)
+        new, means = cell_means(points, res, centre, 2.0 * reach)
         # stamps and points are updated in place: they are replaced below anyway
         keys, stamps, pts = self.keys, self.stamps, self.points
         pos = np.minimum(np.searchsorted(keys, new), max(len(keys) - 1, 0))
@@ -168,32 +176,38 @@ class ObstacleMemory:
         return len(self.keys)
 
 
-def cell_means(points_xy: np.ndarray, res: float, centre: np.ndarray,
-               half_side: float):
+def cell_means(points: np.ndarray, res: float, centre: np.ndarray, half_side: float):
     """
     Reduce the points within ``half_side`` (per axis) of ``centre`` to one mean per cell.
 
-    The crop is done here (callers need not; non-finite points fall out too).  Cells
-    are ``floor(xy / res)`` (the lattice of :func:`obstacles.voxel_reduce`).
+    Points are (N, 2) on land or (N, 3) under water (``centre`` has the same length).  The
+    crop is done here (callers need not; non-finite points fall out too).  Cells are
+    ``floor(p / res)`` (the lattice of :func:`obstacles.voxel_reduce`).
 
-    :return: (int64 cell keys (K,), mean points (K, 2)).
+    :return: (int64 cell keys (K,), mean points (K, D)).
     """
     centre = np.asarray(centre, float)
-    xy = np.asarray(points_xy, float).reshape(-1, 2)
-    xy = np.compress(rows_all(np.abs(xy - centre[None, :]) <= half_side), xy, axis=0)
+    dim = len(centre)
+    pts = np.asarray(points, float).reshape(-1, dim)
+    pts = np.compress(rows_all(np.abs(pts - centre[None, :]) <= half_side), pts, axis=0)
     # within half_side of the centre, a point's cell is within w cells of the centre's
     w = int(math.ceil(half_side / res)) + 1
     c0 = np.floor(centre / res).astype(np.int64) - w
-    ij = np.floor(xy / res).astype(np.int64) - c0
+    ij = np.floor(pts / res).astype(np.int64) - c0
     m = 2 * w + 1
-    flat, inverse, counts = np.unique(ij[:, 0] * m + ij[:, 1], return_inverse=True,
-                                      return_counts=True)
+    local = ij[:, 0] * m + ij[:, 1]
+    if dim == 3:
+        local = local * m + ij[:, 2]
+    flat, inverse, counts = np.unique(local, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
-    means = np.stack([np.bincount(inverse, weights=xy[:, 0], minlength=len(flat)),
-                      np.bincount(inverse, weights=xy[:, 1], minlength=len(flat))],
-                     axis=1) / counts[:, None]
-    i, j = flat // m + c0[0], flat % m + c0[1]
-    return (i << 32) + (j & 0xFFFFFFFF), means
+    means = np.stack([np.bincount(inverse, weights=pts[:, a], minlength=len(flat))
+                      for a in range(dim)], axis=1) / counts[:, None]
+    if dim == 2:
+        i, j = flat // m + c0[0], flat % m + c0[1]
+        return (i << 32) + (j & 0xFFFFFFFF), means
+    # 21 bits per axis: unique keys within +-52 km at 5 cm cells
+    i, j, k = flat // (m * m) + c0[0], (flat // m) % m + c0[1], flat % m + c0[2]
+    return (i << 42) + ((j & 0x1FFFFF) << 21) + (k & 0x1FFFFF), means
 
 
 class NavigationField:

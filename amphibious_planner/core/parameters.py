@@ -145,7 +145,7 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
 
 GUIDE_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('guide.enabled', True,
-              'Hybrid planner on land: follow the shortest path of a local wavefront over '
+              'Hybrid planner: follow the shortest path of a local wavefront over '
               'the obstacle cost instead of the bare resultant force (README, "Wavefront '
               'guidance"); false = the paper\'s force only.', 'bool'),
     _f('guide.radius', 4.0, 0.5, 50.0,
@@ -163,6 +163,10 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
        'The wavefront is recomputed this often (0: every cycle); in between the robot '
        'follows the stored path.  A new target or straying from the path replans at '
        'once, s.'),
+    _f('guide.water_slice', 0.4, 0.0, 10.0,
+       'Under water the wavefront plans in the horizontal plane over the obstacle points '
+       'within this height of the robot (it keeps its depth control to the field); 0 = '
+       "the paper's 3-D force alone under water, m."),
 )
 
 PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + (
