@@ -195,8 +195,8 @@ def test_under_water_the_wavefront_sees_the_slice_at_the_robots_depth(params):
 
 
 @pytest.mark.parametrize('slice_m,reaches', [(0.4, True), (0.0, False)])
-def test_under_water_guidance_leaves_the_minimum_the_3d_force_circles_in(params, slice_m,
-                                                                          reaches):
+def test_under_water_guidance_leaves_the_minimum_the_3d_force_circles_in(
+        params, slice_m, reaches):
     # shore_crossing_19: past the shore, two spheres at the fish's depth leave a gap the
     # repulsion closes; the bare 3-D force (water_slice 0, the paper's planner) circles in
     # front of it until the run is stuck, the wavefront in the depth slice goes through.

@@ -1,8 +1,8 @@
 """
 RViz markers of one planner cycle.
 
-Candidate rollouts coloured by score, the chosen one, the heading target and virtual goal,
-the APF force arrows, and the medium with the planner status.
+Candidate rollouts coloured by score, the chosen one, the wavefront route, the heading
+target and virtual goal, the APF force arrows, and the medium with the planner status.
 """
 
 from typing import List
@@ -64,6 +64,17 @@ def plan_markers(result: PlanResult, position: np.ndarray, stamp: Time, frame: s
         else:
             chosen.action = Marker.DELETE
         out.append(chosen)
+    route = _marker(header, 2, Marker.LINE_STRIP, NS + '/route')
+    path = result.guide_path
+    if path is not None and len(path.points) > 1:
+        # drawn at the robot's height (the wavefront plans in its horizontal slice)
+        xy = np.vstack([path.points[:-1:2], path.points[-1:]])
+        route.points = [Point(x=float(x), y=float(y), z=float(position[2])) for x, y in xy]
+        route.scale.x = 0.02
+        route.color = ColorRGBA(r=0.2, g=0.9, b=0.3, a=0.8)
+    else:
+        route.action = Marker.DELETE
+    out.append(route)
     for mid, (point, colour, ns) in enumerate(((result.heading_target, (1.0, 0.6, 0.0),
                                                 'heading_target'),
                                                (result.virtual_goal, (0.9, 0.0, 0.9),
