@@ -17,7 +17,8 @@ the ``planner`` node:
 6. dynamic window under the *active* limits picks the command; it is clamped once more
    to the limits and checked finite before it leaves.
 
-On land the wavefront path is replanned every ``guide.replan_period``.  While the stored
+The wavefront path (on land, and under water in the slice at the robot's depth; see
+:mod:`navigation_field`) is replanned every ``guide.replan_period``.  While the stored
 path can still be followed, that periodic replan is not done inside the cycle but put off
 until :meth:`HybridPlanner.finish_cycle`, which the node calls once the command is out
 (odometry -> ``cmd_vel`` latency then never contains a wavefront); a caller that does not

@@ -1,5 +1,5 @@
 """
-Wavefront guidance on land: a local navigation function over the improved field's cost.
+Wavefront guidance: a local navigation function over the improved field's cost.
 
 The improved APF of the paper follows the resultant force, so any configuration of
 obstacles that cancels the attraction (a wall across the way, a U-shaped trap, a gap
@@ -25,8 +25,12 @@ better at little cost, the way ``dwa_local_planner`` scores against a grid wavef
 The result is free of local minima inside the grid, passes any gap the robot fits
 through, and still prefers wide berths (the cost term).  Traps larger than the grid
 remain the virtual goals' job: the progress monitor then measures the remaining path
-length instead of the straight-line distance.  Under water the planner keeps the paper's
-3-D force (the families there have no trap the force cannot leave; README).
+length instead of the straight-line distance.
+
+Under water the same grid is built in the horizontal plane from the obstacle points within
+``guide.water_slice`` of the robot's depth (the memory holds 3-D voxel means and is sliced
+at the present depth); the planner approaches the target's depth along the route and the
+dynamic window checks every rollout in 3-D (README, "Wavefront guidance").
 """
 
 from dataclasses import dataclass
