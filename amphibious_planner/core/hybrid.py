@@ -33,7 +33,6 @@ from typing import Optional
 
 import numpy as np
 
-from .columns import rows_all
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
@@ -317,15 +316,13 @@ class HybridPlanner:
         cfg = self.config
         g = cfg.guide
         reach = g.radius + g.resolution
-        keep = rows_all(np.isfinite(cloud))
+        # cell_means crops to 2 * reach around the robot, non-finite points included
         if planar:
-            keep &= np.abs(cloud[:, 2] - q[2]) <= cfg.land_height_band
-            pts = np.compress(keep, cloud, axis=0)[:, :2]    # (see obstacles._crop)
+            band = np.abs(cloud[:, 2] - q[2]) <= cfg.land_height_band
+            pts = np.compress(band, cloud, axis=0)[:, :2]    # (see obstacles._crop)
             centre = q[:2]
         else:
-            pts = np.compress(keep, cloud, axis=0)
-            centre = q
-        # cell_means crops to 2 * reach around the robot
+            pts, centre = cloud, q
         if g.memory_s <= 0.0:
             pts = cell_means(pts, cfg.voxel_size, centre, 2.0 * reach)[1]
         else:
@@ -383,7 +380,8 @@ class HybridPlanner:
         p = cfg.apf
         r = cfg.robot_radius
         nearest = obstacles.nearest_per_obstacle(q, p.rho0 + r)
-        forces = improved_forces(q, self.vgm.target_for(q, planar), goal, nearest, p, r)
+        current = self.vgm.target_for(q, planar)
+        forces = improved_forces(q, current, goal, nearest, p, r)
 
         def clearance_of(points):
             return obstacles.distance(points) - r
@@ -394,7 +392,7 @@ class HybridPlanner:
             # memory, jumped in one cycle): new knowledge, not lack of progress.
             to_go = path.length_to_go
             if not planar:
-                to_go = math.hypot(to_go, float(self.vgm.target_for(q, planar)[2] - q[2]))
+                to_go = math.hypot(to_go, float(current[2] - q[2]))
             last = self._last_to_go
             grew = last is not None and to_go > last + 1e-3
             rebase = grew and (self.memory.learned > 0 or cfg.guide.memory_s <= 0.0
