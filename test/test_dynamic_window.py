@@ -1,9 +1,11 @@
 """Dynamic window properties: V_m ∩ V_a ∩ V_d, braking safety, exact clearance flags."""
 
 from amphibious_planner.core.clearance import rollout_clearance
-from amphibious_planner.core.dynamic_window import (DwaParams, dynamic_window,
-                                                    plan_window, reference_speed,
-                                                    RobotState, rollout, sample_window)
+from amphibious_planner.core.dynamic_window import (_beyond_reach, DwaParams,
+                                                    dynamic_window, plan_window,
+                                                    reference_speed, RobotState, rollout,
+                                                    rollout_axes, sample_axes,
+                                                    sample_window)
 from amphibious_planner.core.dynamics import DynamicLimits
 from amphibious_planner.core.obstacles import ObstacleSet
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -135,6 +137,33 @@ def test_rollout_follows_eq19_unicycle():
     pos, yaw = rollout(state, np.array([[0.0, 0.5, 0.0]]), 1.0, 0.1)
     np.testing.assert_allclose(pos[0, -1], state.position)
     assert yaw[0, -1] == pytest.approx(0.8)
+
+
+@given(state_st(), limits_st, st.booleans(), st.booleans())
+@settings(max_examples=300, deadline=None)
+def test_rollout_per_axis_is_the_same_numbers_as_per_candidate(state, limits, planar, ramp):
+    # plan_window rolls out per axis; the decisions must be those of the plain rollout
+    win = dynamic_window(state, limits, DT, planar)
+    axes = sample_axes(win, FAST, planar)
+    lim = limits if ramp else None
+    pos, yaw = rollout(state, sample_window(win, FAST, planar), 2.0, 0.1, lim)
+    pos_a, yaw_a = rollout_axes(state, axes, 2.0, 0.1, lim)
+    assert np.array_equal(pos, pos_a) and np.array_equal(yaw, yaw_a)
+
+
+@given(state_st(), limits_st, st.booleans(), st.floats(0.0, 2.0), st.floats(-np.pi, np.pi),
+       st.floats(0.01, 0.5))
+@settings(max_examples=300, deadline=None)
+def test_beyond_reach_never_hides_an_arrival(state, limits, planar, dist, bearing, radius):
+    win = dynamic_window(state, limits, DT, planar)
+    axes = sample_axes(win, FAST, planar)
+    pos, _ = rollout_axes(state, axes, 2.0, 0.1, limits)
+    target = np.array([dist * np.cos(bearing), dist * np.sin(bearing), 0.3 * dist])
+    diff = pos - target
+    if planar:
+        diff = diff[:, :, :2]
+    if _beyond_reach(state, axes, target, planar, 2.0, radius):
+        assert np.linalg.norm(diff, axis=2).min() > radius
 
 
 def test_rollout_ramps_speed_under_acceleration_limit():

@@ -21,6 +21,7 @@ into contact, so only the translational braking bound is imposed (documented in 
 """
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -134,25 +135,34 @@ def dynamic_window(state: RobotState, limits: DynamicLimits, dt: float,
     return Window(v, w, vz)
 
 
-def sample_window(window: Window, params: DwaParams, planar: bool) -> np.ndarray:
+def sample_axes(window: Window, params: DwaParams, planar: bool) -> tuple:
     """
-    Sample a grid of candidates across the window, both ends of every axis included.
+    Sample each command axis across the window, both ends included.
 
-    :return: (K, 3) [v, omega, v_z].
+    :return: (vs, ws, vzs), 1-D arrays; the candidates are their grid.
     """
     def axis(iv, n):
         return np.array([iv[0]]) if iv[1] - iv[0] < 1e-12 else np.linspace(iv[0], iv[1], n)
 
     if planar:
-        vs = axis(window.v, params.v_samples)
-        ws = axis(window.w, params.w_samples)
-        vzs = np.array([0.0])
-    else:
-        vs = axis(window.v, params.v_samples_3d)
-        ws = axis(window.w, params.w_samples_3d)
-        vzs = axis(window.vz, params.vz_samples)
-    grid = np.stack(np.meshgrid(vs, ws, vzs, indexing='ij'), axis=-1)
-    return grid.reshape(-1, 3)
+        return (axis(window.v, params.v_samples), axis(window.w, params.w_samples),
+                np.array([0.0]))
+    return (axis(window.v, params.v_samples_3d), axis(window.w, params.w_samples_3d),
+            axis(window.vz, params.vz_samples))
+
+
+def sample_window(window: Window, params: DwaParams, planar: bool) -> np.ndarray:
+    """
+    Sample a grid of candidates across the window, both ends of every axis included.
+
+    :return: (K, 3) [v, omega, v_z], v slowest and v_z fastest varying.
+    """
+    return _grid(sample_axes(window, params, planar))
+
+
+def _grid(axes: tuple) -> np.ndarray:
+    """Every combination of the axes' values, (K, 3), the last axis fastest varying."""
+    return np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, 3)
 
 
 # ----------------------------------------------------------------------------- rollouts
@@ -163,6 +173,24 @@ def _ramp(current: float, target: np.ndarray, up: float, down: float,
     rate = np.where(np.abs(target[:, None]) >= abs(current), up, down)
     rate = np.where(np.sign(target[:, None]) * np.sign(current) < 0, down, rate)
     return current + np.sign(delta) * np.minimum(np.abs(delta), rate * t[None, :])
+
+
+def _profiles(state: RobotState, v: np.ndarray, w: np.ndarray, vz: np.ndarray,
+              steps: int, dt: float, limits: Optional[DynamicLimits]):
+    """Velocity profiles (rows of ``v``, ``w``, ``vz`` targets), each (n, T)."""
+    if limits is None:
+        return tuple(np.repeat(c[:, None], steps, axis=1) for c in (v, w, vz))
+    t = dt * np.arange(1, steps + 1, dtype=float)
+    return (_ramp(state.v, v, limits.max_accel, limits.max_decel, t),
+            _ramp(state.w, w, limits.max_yaw_accel, limits.max_yaw_accel, t),
+            _ramp(state.vz, vz, limits.max_heave_accel, limits.max_heave_accel, t))
+
+
+def _yaws(state: RobotState, w: np.ndarray, dt: float):
+    """Yaw after each step and the heading during it, from yaw-rate profiles (n, T)."""
+    yaw = state.yaw + np.cumsum(w * dt, axis=1)
+    heading = np.concatenate([np.full((len(w), 1), state.yaw), yaw[:, :-1]], axis=1)
+    return yaw, heading
 
 
 def rollout(state: RobotState, commands: np.ndarray, horizon_s: float, dt: float,
@@ -178,24 +206,39 @@ def rollout(state: RobotState, commands: np.ndarray, horizon_s: float, dt: float
     :return: (positions (K, T, 3) metres, yaws (K, T) rad) at t = dt, 2 dt, ..., T dt.
     """
     steps = max(1, int(round(horizon_s / dt)))
-    t = dt * np.arange(1, steps + 1, dtype=float)
-    k = len(commands)
-    if limits is None:
-        v = np.repeat(commands[:, 0:1], steps, axis=1)
-        w = np.repeat(commands[:, 1:2], steps, axis=1)
-        vz = np.repeat(commands[:, 2:3], steps, axis=1)
-    else:
-        v = _ramp(state.v, commands[:, 0], limits.max_accel, limits.max_decel, t)
-        w = _ramp(state.w, commands[:, 1], limits.max_yaw_accel, limits.max_yaw_accel, t)
-        vz = _ramp(state.vz, commands[:, 2], limits.max_heave_accel,
-                   limits.max_heave_accel, t)
-    yaw = state.yaw + np.cumsum(w * dt, axis=1)                  # after each step
-    heading = np.concatenate([np.full((k, 1), state.yaw), yaw[:, :-1]], axis=1)
-    pos = np.empty((k, steps, 3))
+    v, w, vz = _profiles(state, commands[:, 0], commands[:, 1], commands[:, 2], steps, dt,
+                         limits)
+    yaw, heading = _yaws(state, w, dt)
+    pos = np.empty((len(commands), steps, 3))
     pos[:, :, 0] = state.position[0] + np.cumsum(v * dt * np.cos(heading), axis=1)
     pos[:, :, 1] = state.position[1] + np.cumsum(v * dt * np.sin(heading), axis=1)
     pos[:, :, 2] = state.position[2] + np.cumsum(vz * dt, axis=1)
     return pos, yaw
+
+
+def rollout_axes(state: RobotState, axes: tuple, horizon_s: float, dt: float,
+                 limits: Optional[DynamicLimits] = None):
+    """
+    :func:`rollout` of the grid of ``axes`` (:func:`sample_axes`), computed per axis.
+
+    The surge profile depends on v alone, yaw on omega alone, depth on v_z alone, and x, y
+    on (v, omega): each is computed once per distinct value (water, 10 x 11 x 5: 110
+    instead of 550 horizontal tracks) and broadcast.  Element for element the same
+    arithmetic as :func:`rollout` on :func:`sample_window`'s candidates, so the same
+    numbers, in that order.
+    """
+    vs, ws, vzs = (np.asarray(a, dtype=float) for a in axes)
+    steps = max(1, int(round(horizon_s / dt)))
+    v, w, vz = _profiles(state, vs, ws, vzs, steps, dt, limits)
+    yaw, heading = _yaws(state, w, dt)
+    step = (v * dt)[:, None, :]
+    nv, nw, nz = len(vs), len(ws), len(vzs)
+    pos = np.empty((nv, nw, nz, steps, 3))
+    pos[..., 0] = (state.position[0] + np.cumsum(step * np.cos(heading), axis=2))[:, :, None]
+    pos[..., 1] = (state.position[1] + np.cumsum(step * np.sin(heading), axis=2))[:, :, None]
+    pos[..., 2] = state.position[2] + np.cumsum(vz * dt, axis=1)
+    yaws = np.broadcast_to(yaw[None, :, None, :], (nv, nw, nz, steps))
+    return pos.reshape(-1, steps, 3), yaws.reshape(-1, steps)
 
 
 # ----------------------------------------------------------------------------- terms
@@ -206,7 +249,8 @@ def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
 
     The angle is between the final direction of motion and the bearing from the
     rollout's end to the heading target.  A rollout that passes within
-    ``arrive_radius`` of the target scores 1 (it arrives; no bearing is needed).
+    ``arrive_radius`` of the target scores 1 (it arrives; no bearing is needed); with 0
+    none does.
 
     :return: (K,) in [0, 1].
     """
@@ -226,11 +270,13 @@ def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
     n_d = np.linalg.norm(d, axis=1)
     cos = np.einsum('ij,ij->i', d, to_t) / np.maximum(n_t * n_d, 1e-12)
     score = 1.0 - np.arccos(np.clip(cos, -1.0, 1.0)) / np.pi
-    diff = positions - target[None, None, :]
-    if planar:
-        diff = diff[:, :, :2]
-    arrived = np.min(np.einsum('ktj,ktj->kt', diff, diff), axis=1) <= arrive_radius ** 2
-    return np.where(arrived | (n_t < 1e-9), 1.0, score)
+    arrived = n_t < 1e-9
+    if arrive_radius > 0.0:
+        diff = positions - target[None, None, :]
+        if planar:
+            diff = diff[:, :, :2]
+        arrived |= np.min(np.einsum('ktj,ktj->kt', diff, diff), axis=1) <= arrive_radius ** 2
+    return np.where(arrived, 1.0, score)
 
 
 def clearance_term(clearance: np.ndarray) -> np.ndarray:
@@ -319,8 +365,9 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     :param arrive_radius: rollouts passing this close to ``target`` score full heading.
     """
     window = dynamic_window(state, limits, dt, planar)
-    commands = sample_window(window, params, planar)
-    positions, yaws = rollout(state, commands, params.horizon_s, params.rollout_dt, limits)
+    axes = sample_axes(window, params, planar)
+    commands = _grid(axes)
+    positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)
     res = params.grid_resolution_2d if planar else params.grid_resolution_3d
     # Inside the margin already (noise, a moving obstacle, a lagging robot): "escape
     # mode".  Nothing may get closer than now, and a candidate must end farther away than
@@ -340,6 +387,10 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         if admissible.any() and (moved[admissible] < 1e-3).all():
             spot = _turn_to_escape(state, yaws, admissible, obstacles, radius)
 
+    if arrive_radius > 0.0 and _beyond_reach(state, axes, target, planar,
+                                             positions.shape[1] * params.rollout_dt,
+                                             arrive_radius):
+        arrive_radius = 0.0         # no rollout can come that close: skip the (K, T) test
     heading = heading_term(positions, yaws, commands, target, planar, arrive_radius)
     dist = clearance_term(rc.clearance)
     vel = velocity_term(commands, limits, reference_speed(state, target, limits, planar))
@@ -363,6 +414,21 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         command = braking_command(state, window, target, planar)
     return WindowResult(command, index, window, commands, positions, yaws, admissible,
                         scores, heading, dist, vel, free)
+
+
+def _beyond_reach(state: RobotState, axes: tuple, target: np.ndarray, planar: bool,
+                  duration: float, radius: float) -> bool:
+    """
+    Tell whether every rollout stays farther than ``radius`` from ``target``.
+
+    A ramped speed lies between the current one and the candidate's, so no rollout point
+    is farther from the start than ``duration`` times the largest of them.
+    """
+    v = max(abs(state.v), float(np.abs(axes[0]).max()))
+    vz = 0.0 if planar else max(abs(state.vz), float(np.abs(axes[2]).max()))
+    d = np.asarray(target, float) - state.position
+    gap = float(np.hypot(d[0], d[1]) if planar else np.linalg.norm(d))
+    return gap > radius + duration * math.hypot(v, vz) + 1e-9
 
 
 def _turn_to_escape(state: RobotState, yaws: np.ndarray, admissible: np.ndarray,
