@@ -52,15 +52,15 @@ def rollout_clearance(positions: np.ndarray, obstacles: ObstacleSet, radius: flo
     k, t, _ = positions.shape
     if obstacles.tree is None:
         return RolloutClearance(np.full((k, t), cap), np.zeros((k, t), dtype=bool))
-    flat = positions.reshape(-1, 3)
     if exact:
-        dist = obstacles.distance(flat, upper_bound=cap + radius)
+        dist = obstacles.distance(positions.reshape(-1, 3), upper_bound=cap + radius)
         clearance = np.minimum(dist - radius, cap)
         return RolloutClearance(clearance.reshape(k, t), (clearance < margin).reshape(k, t))
     dims_used = 2 if planar else 3
     # Per coordinate: numpy reduces an (N, 3) array along axis 0 about 8x slower than
-    # its three columns one by one (0.23 vs 0.03 ms at 12 000 points).
-    cols = [flat[:, d] for d in range(3)]
+    # its three columns one by one (0.23 vs 0.03 ms at 12 000 points); the columns are
+    # free views when the positions are stored coordinate-major (rollout_axes).
+    cols = [positions[:, :, d].reshape(-1) for d in range(3)]
     lo = np.array([c.min() for c in cols])
     cells = [np.floor((c - c0) / resolution).astype(np.int64) for c, c0 in zip(cols, lo)]
     if planar:
@@ -73,7 +73,7 @@ def rollout_clearance(positions: np.ndarray, obstacles: ObstacleSet, radius: flo
     centre_idx = np.stack(np.unravel_index(cell_ids, tuple(shape)), axis=1)
     centres = lo + (centre_idx + 0.5) * resolution
     if planar:
-        centres[:, 2] = flat[0, 2]
+        centres[:, 2] = cols[2][0]
     half_diag = 0.5 * resolution * np.sqrt(dims_used)
     bound = cap + radius + half_diag
     cell_dist = np.full(int(shape.prod()), np.inf)
@@ -83,8 +83,8 @@ def rollout_clearance(positions: np.ndarray, obstacles: ObstacleSet, radius: flo
     near = dist - half_diag - radius < margin
     if near.any():
         dist = dist.copy()
-        dist[near] = obstacles.distance(flat[near])
+        dist[near] = obstacles.distance(np.stack([c[near] for c in cols], axis=1))
     clearance = np.minimum(dist - radius, cap)
-    collision = np.zeros(len(flat), dtype=bool)
+    collision = np.zeros(len(dist), dtype=bool)
     collision[near] = clearance[near] < margin
     return RolloutClearance(clearance.reshape(k, t), collision.reshape(k, t))

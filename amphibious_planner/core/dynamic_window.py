@@ -162,7 +162,12 @@ def sample_window(window: Window, params: DwaParams, planar: bool) -> np.ndarray
 
 def _grid(axes: tuple) -> np.ndarray:
     """Every combination of the axes' values, (K, 3), the last axis fastest varying."""
-    return np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, 3)
+    vs, ws, vzs = axes
+    out = np.empty((len(vs), len(ws), len(vzs), 3))
+    out[..., 0] = np.asarray(vs, float)[:, None, None]
+    out[..., 1] = np.asarray(ws, float)[None, :, None]
+    out[..., 2] = vzs
+    return out.reshape(-1, 3)
 
 
 # ----------------------------------------------------------------------------- rollouts
@@ -233,12 +238,14 @@ def rollout_axes(state: RobotState, axes: tuple, horizon_s: float, dt: float,
     yaw, heading = _yaws(state, w, dt)
     step = (v * dt)[:, None, :]
     nv, nw, nz = len(vs), len(ws), len(vzs)
-    pos = np.empty((nv, nw, nz, steps, 3))
-    pos[..., 0] = (state.position[0] + np.cumsum(step * np.cos(heading), axis=2))[:, :, None]
-    pos[..., 1] = (state.position[1] + np.cumsum(step * np.sin(heading), axis=2))[:, :, None]
-    pos[..., 2] = state.position[2] + np.cumsum(vz * dt, axis=1)
+    # coordinate-major storage: each coordinate of all rollouts is one contiguous block,
+    # which is how rollout_clearance reads them; positions is a (K, T, 3) view of it
+    buf = np.empty((3, nv, nw, nz, steps))
+    buf[0] = (state.position[0] + np.cumsum(step * np.cos(heading), axis=2))[:, :, None]
+    buf[1] = (state.position[1] + np.cumsum(step * np.sin(heading), axis=2))[:, :, None]
+    buf[2] = state.position[2] + np.cumsum(vz * dt, axis=1)
     yaws = np.broadcast_to(yaw[None, :, None, :], (nv, nw, nz, steps))
-    return pos.reshape(-1, steps, 3), yaws.reshape(-1, steps)
+    return (buf.reshape(3, -1, steps).transpose(1, 2, 0), yaws.reshape(-1, steps))
 
 
 # ----------------------------------------------------------------------------- terms

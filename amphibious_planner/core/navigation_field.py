@@ -42,9 +42,9 @@ import numpy as np
 from scipy import sparse
 from scipy.ndimage import binary_dilation, distance_transform_edt
 from scipy.sparse.csgraph import dijkstra
-from scipy.spatial import cKDTree
 
 from .columns import rows_all
+from .obstacles import kd_tree
 
 #: Extra cost per metre inside cells where the robot would touch an obstacle: such cells
 #: are passable only to leave them (the robot may already be inside after noise).
@@ -80,9 +80,12 @@ class GuidePath:
         """Grid clearance at (K, 2) points (inf outside the grid)."""
         n = self.clearance.shape[0]
         ij = _cells(xy, self.resolution, self.origin)
-        ok = rows_all((ij >= 0) & (ij < n))
-        out = np.full(len(ij), np.inf)
-        out[ok] = self.clearance[ij[ok, 0], ij[ok, 1]]
+        i, j = ij[:, 0], ij[:, 1]
+        ok = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+        # one flat gather of clipped cells, then inf outside: a boolean row selection
+        # and a 2-D fancy index cost 3x more (carrot's 3 000 line samples)
+        out = np.take(self.clearance, np.clip(i, 0, n - 1) * n + np.clip(j, 0, n - 1))
+        out[~ok] = np.inf
         return out
 
 
@@ -351,7 +354,7 @@ def grid_clearance(points_xy: np.ndarray, origin: np.ndarray, n: int, res: float
     if len(band):
         centres = origin + res * np.stack([band // n, band % n], axis=1)
         quarters = (centres[:, None, :] + _QUARTERS[None, :, :] * res).reshape(-1, 2)
-        d, _ = cKDTree(pts).query(quarters, distance_upper_bound=reach)
+        d, _ = kd_tree(pts).query(quarters, distance_upper_bound=reach)
         flat[band] = np.minimum(d.reshape(-1, 4).max(axis=1), reach) - robot_radius
     return clearance
 
