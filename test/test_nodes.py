@@ -218,6 +218,14 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
         assert math.isfinite(c.linear.x) and 0.0 <= c.linear.x <= 0.13 + 1e-9
         assert abs(c.angular.z) <= 0.12 + 1e-9 and c.linear.z == 0.0
     assert plan._status == 'tracking'
+    # the cycles' obstacle set is built when the cloud arrives, not in the odometry cycle
+    # (a wall reaching past the crop radius: a set built in the cycle has fewer points)
+    long_wall = np.stack([np.full(80, 1.0), np.linspace(-2, 2, 80), np.zeros(80)], axis=1)
+    plan._on_cloud(points_to_cloud(long_wall, sec_to_stamp(0), 'odom'))
+    prepared = plan._planner._prepared
+    assert prepared is not None and prepared[0] is plan._obstacle_points(plan._now())
+    plan._cycle()
+    assert plan._result.obstacle_points == len(prepared[5]) > 0
 
     # malformed input: rejected and counted, the node keeps running
     bad_cloud = points_to_cloud(wall, sec_to_stamp(0), 'odom')

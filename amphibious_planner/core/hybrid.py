@@ -9,7 +9,9 @@ the ``planner`` node:
 2. on land, plan in the horizontal plane through the robot: obstacle points within
    ``land_height_band`` of it are flattened onto that plane and the goal's height is
    ignored; under water, plan in 3-D;
-3. build this cycle's :class:`ObstacleSet` around the robot;
+3. build this cycle's :class:`ObstacleSet` around the robot, unless one was built for
+   this cloud ahead of the cycle (:meth:`HybridPlanner.prepare_obstacles`, which the
+   node calls when a cloud arrives) and still covers the crop radius around the robot;
 4. improved APF: resultant force toward the current target (real or virtual goal); a
    counteraction adds a virtual goal (eq. 18), inside d0 virtual goals are removed;
 5. heading target = ``lookahead`` metres along the resultant force (``dwa`` method: the
@@ -49,6 +51,11 @@ TRACKING = 'tracking'
 ESCAPING = 'escaping_local_minimum'
 BRAKING = 'no_admissible_trajectory'
 UNREACHABLE = 'goal_unreachable'
+
+#: Extra crop radius of an obstacle set built ahead of its cycle, m: the robot may move
+#: this far (and the crop radius grow this much with the limits) before the set no longer
+#: covers the crop radius around it (0.23 m/s: 0.65 s).
+PREPARED_SLACK_M = 0.15
 
 
 @dataclass(frozen=True)
@@ -119,6 +126,7 @@ class HybridPlanner:
         self._guide_last = None
         self._replan_due = None     # (cloud, q, t, target): the put-off periodic replan
         self._fresh_memory = False  # the stored path's memory news is not read yet
+        self._prepared = None       # (cloud, config, planar, centre, radius, ObstacleSet)
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -137,6 +145,49 @@ class HybridPlanner:
         self._guide_last = None
         self._replan_due = None
         self._fresh_memory = False
+
+    def prepare_obstacles(self, cloud: np.ndarray, position: np.ndarray, medium: str,
+                          limits: DynamicLimits) -> None:
+        """
+        Build the obstacle set of the coming cycles now, when ``cloud`` arrives.
+
+        It is cropped :data:`PREPARED_SLACK_M` wider than the crop radius around
+        ``position`` (the latest pose).  :meth:`plan` uses it when it is given this same
+        array (``is``), the medium and configuration are the same, and the crop radius
+        around the robot then still lies inside (on land, at the same height); otherwise
+        it builds its own.  The only difference to a set built in the cycle is beyond the
+        crop radius, where no point changes a distance that matters: obstacles whose
+        points join out there are grouped as one.
+        """
+        self._prepared = None
+        if medium not in ('land', 'water'):
+            return
+        cfg = self.config
+        planar = medium == 'land'
+        centre = np.asarray(position, dtype=float).reshape(3).copy()
+        if not np.isfinite(centre).all():
+            return
+        radius = cfg.crop_radius(limits) + PREPARED_SLACK_M
+        pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
+        obstacles = ObstacleSet(pts, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
+                                center=centre, crop_radius=radius,
+                                plane_band=cfg.land_height_band if planar else None)
+        self._prepared = (cloud, cfg, planar, centre, radius, obstacles)
+
+    def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
+                      limits: DynamicLimits) -> Optional[ObstacleSet]:
+        """Return the set :meth:`prepare_obstacles` built if it serves this cycle, else None."""
+        p = self._prepared
+        if p is None or p[0] is not cloud or p[1] is not self.config or p[2] != planar:
+            return None
+        d = q - p[3]
+        if planar:
+            if abs(float(d[2])) > 1e-9:      # flattened onto its own height
+                return None
+            off = math.hypot(float(d[0]), float(d[1]))
+        else:
+            off = float(np.linalg.norm(d))
+        return p[5] if off + self.config.crop_radius(limits) <= p[4] else None
 
     def finish_cycle(self) -> None:
         """
@@ -199,13 +250,15 @@ class HybridPlanner:
             self._travelled += float(np.linalg.norm(q - self._last_q))
         self._last_q = q.copy()
         planar = medium == 'land'
+        obstacles = self._prepared_set(cloud, q, planar, limits)
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()
         if planar:
             goal[2] = q[2]
-        obstacles = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                                center=q, crop_radius=cfg.crop_radius(limits),
-                                plane_band=cfg.land_height_band if planar else None)
+        if obstacles is None:
+            obstacles = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
+                                    center=q, crop_radius=cfg.crop_radius(limits),
+                                    plane_band=cfg.land_height_band if planar else None)
 
         status = TRACKING
         forces = None

@@ -156,6 +156,8 @@ class Planner(Node):
         self._status = 'starting'
         self._last_status_pub = None
         self._result: Optional[PlanResult] = None
+        self._points_from: tuple = ()
+        self._points = np.zeros((0, 3))
 
         self._cmd = self.create_publisher(Twist, 'cmd_vel', qos.COMMAND)
         self._plan = self.create_publisher(Path, 'planner/plan', 10)
@@ -250,6 +252,32 @@ class Planner(Node):
             state, rot = self._odom.value
             pts = body_to_odom(pts, state.position, rot)
         cache.value, cache.stamp = pts, self._now()
+        self._prepare_obstacles(cache.stamp)
+
+    def _obstacle_points(self, now: float) -> np.ndarray:
+        """Return the fresh cloud and scan points as one array (the same object until new ones)."""
+        timeout = self.get_parameter('obstacle_timeout').value
+        fresh = tuple(c.value for c in (self._cloud, self._scan)
+                      if c.value is not None and c.stamp is not None and now - c.stamp <= timeout)
+        if len(fresh) != len(self._points_from) or \
+                any(a is not b for a, b in zip(fresh, self._points_from)):
+            self._points_from = fresh
+            self._points = fresh[0] if len(fresh) == 1 else \
+                np.vstack(fresh) if fresh else np.zeros((0, 3))
+        return self._points
+
+    def _prepare_obstacles(self, now: float) -> None:
+        """Build the next cycles' obstacle set now, when new points arrive (off the cycle)."""
+        if self._odom.value is None or self._limits is None:
+            return
+        try:
+            self._planner.prepare_obstacles(self._obstacle_points(now),
+                                            self._odom.value[0].position, self._medium,
+                                            self._limits)
+        except Exception as e:  # noqa: B902 - the cycle builds its own set instead
+            self.errors += 1
+            self.get_logger().error(f'preparing obstacles failed: {e}',
+                                    throttle_duration_sec=5.0)
 
     def _on_cloud(self, msg: PointCloud2) -> None:
         self._on_points('obstacles', self._cloud, msg.header.frame_id, cloud_to_points, msg)
@@ -380,13 +408,10 @@ class Planner(Node):
                 self._result = None
             else:
                 state, _ = self._odom.value
-                clouds = [c.value for c in (self._cloud, self._scan)
-                          if c.value is not None and c.stamp is not None and
-                          now - c.stamp <= self.get_parameter('obstacle_timeout').value]
-                cloud = np.vstack(clouds) if clouds else np.zeros((0, 3))
                 result = self._planner.plan(RobotState(state.position, state.yaw, state.v,
                                                        state.w, state.vz),
-                                            cloud, self._medium, self._limits, now)
+                                            self._obstacle_points(now), self._medium,
+                                            self._limits, now)
                 self._result = result
                 status = result.status
                 command = clamp_command(result.command, self._limits,

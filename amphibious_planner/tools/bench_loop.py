@@ -165,9 +165,10 @@ def measure(medium: str, rate_hz: float, cycles: int, points: int,
             if i % int(rate_hz) == 0:
                 send_pressure()
             cloud_pub.publish(points_to_cloud(cloud_pts, stamp(), 'odom'))
-            sent.append(time.time_ns())
-            odom_pub.publish(state_to_odom(np.array([0.0, 0.0, z]), 0.0, 0.0, 0.0, 0.0,
-                                           stamp(), 'odom', 'base_link'))
+            odom = state_to_odom(np.array([0.0, 0.0, z]), 0.0, 0.0, 0.0, 0.0, stamp(), 'odom',
+                                 'base_link')
+            sent.append(time.time_ns())     # the message is built: latency from publish()
+            odom_pub.publish(odom)
             next_t += period
             if progress and i % 50 == 0:
                 progress(i, cycles, f'loop {medium} {rate_hz:g} Hz')
