@@ -221,7 +221,11 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     # the cycles' obstacle set is built when the cloud arrives, not in the odometry cycle
     # (a wall reaching past the crop radius: a set built in the cycle has fewer points)
     long_wall = np.stack([np.full(80, 1.0), np.linspace(-2, 2, 80), np.zeros(80)], axis=1)
+    ros.spin_for(0.3, step=lambda: odom.publish(state_to_odom(  # clouds queued go first
+        np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom', 'base_link')))
     plan._on_cloud(points_to_cloud(long_wall, sec_to_stamp(0), 'odom'))
+    assert plan._prepare_due        # built by the guard condition's callback, not here
+    assert ros.spin_until(lambda: not plan._prepare_due, timeout=2.0)
     prepared = plan._planner._prepared
     assert prepared is not None and prepared[0] is plan._obstacle_points(plan._now())
     plan._cycle()
@@ -253,6 +257,33 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     assert cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
     # and resumes when it returns
     assert ros.spin_until(lambda: statuses[-1] == 'tracking', timeout=5.0, step=feed)
+
+
+def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, params):
+    from amphibious_planner.core.config import medium_limits
+    plan = ros.add(Planner(context=ros.context, parameter_overrides=[
+        Parameter('obstacle_timeout', Parameter.Type.DOUBLE, 0.5)]))
+    plan._limits = medium_limits(params['dynamics'])['land']
+    plan._on_medium(String(data='land'))
+    plan._on_odom(state_to_odom(np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom',
+                                'base_link'))
+
+    def cloud(x):
+        pts = np.stack([np.full(20, x), np.linspace(-0.5, 0.5, 20), np.zeros(20)], axis=1)
+        plan._on_cloud(points_to_cloud(pts, sec_to_stamp(0), 'odom'))
+        return plan._cloud.value
+    a = cloud(1.0)
+    assert plan._prepare_due and plan._cycle_points(plan._now()) is a   # nothing built yet
+    plan._prepare_obstacles()                       # the guard condition's callback
+    assert plan._planner._prepared[0] is a and plan._cycle_points(plan._now()) is a
+    b = cloud(1.2)
+    # b's set is not built yet: the cycle takes a's (a cycle never builds one itself)
+    assert plan._cycle_points(plan._now()) is a
+    plan._prepare_obstacles()
+    assert plan._planner._prepared[0] is b and plan._cycle_points(plan._now()) is b
+    plan._prepared = (b, plan._now() - 0.6)        # b older than obstacle_timeout now
+    c = cloud(1.4)
+    assert plan._cycle_points(plan._now()) is c     # then the newest, built in the cycle
 
 
 def ros_node_wall(ros, name):

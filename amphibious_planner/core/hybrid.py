@@ -147,7 +147,7 @@ class HybridPlanner:
         self._fresh_memory = False
 
     def prepare_obstacles(self, cloud: np.ndarray, position: np.ndarray, medium: str,
-                          limits: DynamicLimits) -> None:
+                          limits: DynamicLimits) -> bool:
         """
         Build the obstacle set of the coming cycles now, when ``cloud`` arrives.
 
@@ -158,21 +158,24 @@ class HybridPlanner:
         it builds its own.  The only difference to a set built in the cycle is beyond the
         crop radius, where no point changes a distance that matters: obstacles whose
         points join out there are grouped as one.
+
+        :return: whether a set was built (not for an unknown medium or a non-finite pose).
         """
         self._prepared = None
         if medium not in ('land', 'water'):
-            return
+            return False
         cfg = self.config
         planar = medium == 'land'
         centre = np.asarray(position, dtype=float).reshape(3).copy()
         if not np.isfinite(centre).all():
-            return
+            return False
         radius = cfg.crop_radius(limits) + PREPARED_SLACK_M
         pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
         obstacles = ObstacleSet(pts, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
                                 center=centre, crop_radius=radius,
                                 plane_band=cfg.land_height_band if planar else None)
         self._prepared = (cloud, cfg, planar, centre, radius, obstacles)
+        return True
 
     def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
                       limits: DynamicLimits) -> Optional[ObstacleSet]:

@@ -157,7 +157,13 @@ class Planner(Node):
         self._last_status_pub = None
         self._result: Optional[PlanResult] = None
         self._points_from: tuple = ()
+        self._points_since = math.inf       # receive time of the oldest part of _points
         self._points = np.zeros((0, 3))
+        # The obstacle set is built off the cycle: new points trigger a guard condition,
+        # whose callback runs after any odometry that is already waiting.
+        self._prepare_due = False
+        self._prepared: Optional[tuple] = None      # (points, receive time of the oldest part)
+        self._prepare_gc = self.create_guard_condition(self._prepare_obstacles)
 
         self._cmd = self.create_publisher(Twist, 'cmd_vel', qos.COMMAND)
         self._plan = self.create_publisher(Path, 'planner/plan', 10)
@@ -252,30 +258,52 @@ class Planner(Node):
             state, rot = self._odom.value
             pts = body_to_odom(pts, state.position, rot)
         cache.value, cache.stamp = pts, self._now()
-        self._prepare_obstacles(cache.stamp)
+        self._prepare_due = True
+        self._prepare_gc.trigger()
 
     def _obstacle_points(self, now: float) -> np.ndarray:
         """Return the fresh cloud and scan points as one array (the same object until new ones)."""
         timeout = self.get_parameter('obstacle_timeout').value
-        fresh = tuple(c.value for c in (self._cloud, self._scan)
-                      if c.value is not None and c.stamp is not None and now - c.stamp <= timeout)
+        fresh = [c for c in (self._cloud, self._scan)
+                 if c.value is not None and c.stamp is not None and now - c.stamp <= timeout]
         if len(fresh) != len(self._points_from) or \
-                any(a is not b for a, b in zip(fresh, self._points_from)):
-            self._points_from = fresh
-            self._points = fresh[0] if len(fresh) == 1 else \
-                np.vstack(fresh) if fresh else np.zeros((0, 3))
+                any(c.value is not a for c, a in zip(fresh, self._points_from)):
+            self._points_from = tuple(c.value for c in fresh)
+            self._points_since = min((c.stamp for c in fresh), default=math.inf)
+            self._points = fresh[0].value if len(fresh) == 1 else \
+                np.vstack(self._points_from) if fresh else np.zeros((0, 3))
         return self._points
 
-    def _prepare_obstacles(self, now: float) -> None:
-        """Build the next cycles' obstacle set now, when new points arrive (off the cycle)."""
+    def _cycle_points(self, now: float) -> np.ndarray:
+        """
+        Return the obstacle points this cycle plans with.
+
+        The newest, unless their obstacle set is still to be built (they arrived just
+        before this odometry): then the points of the last set built, while all of them
+        are within ``obstacle_timeout``, so the cycle does not build a set itself.
+        """
+        points = self._obstacle_points(now)
+        if self._prepare_due and self._prepared is not None and \
+                self._prepared[0] is not points and \
+                now - self._prepared[1] <= self.get_parameter('obstacle_timeout').value:
+            return self._prepared[0]
+        return points
+
+    def _prepare_obstacles(self) -> None:
+        """Build the obstacle set of the newest points (guard condition, off the cycle)."""
+        if not self._prepare_due:
+            return
+        self._prepare_due = False
         if self._odom.value is None or self._limits is None:
             return
+        points = self._obstacle_points(self._now())
         try:
-            self._planner.prepare_obstacles(self._obstacle_points(now),
-                                            self._odom.value[0].position, self._medium,
-                                            self._limits)
+            built = self._planner.prepare_obstacles(points, self._odom.value[0].position,
+                                                    self._medium, self._limits)
+            self._prepared = (points, self._points_since) if built else None
         except Exception as e:  # noqa: B902 - the cycle builds its own set instead
             self.errors += 1
+            self._prepared = None
             self.get_logger().error(f'preparing obstacles failed: {e}',
                                     throttle_duration_sec=5.0)
 
@@ -410,7 +438,7 @@ class Planner(Node):
                 state, _ = self._odom.value
                 result = self._planner.plan(RobotState(state.position, state.yaw, state.v,
                                                        state.w, state.vz),
-                                            self._obstacle_points(now), self._medium,
+                                            self._cycle_points(now), self._medium,
                                             self._limits, now)
                 self._result = result
                 status = result.status
