@@ -7,12 +7,14 @@ that every input is fresh, runs
 (geometry_msgs/Twist, body frame), ``planner/plan`` (chosen rollout), ``planner/markers``,
 ``planner/status`` and ``diagnostics``; the work the planner can put off (the periodic
 wavefront replan, :meth:`~amphibious_planner.core.hybrid.HybridPlanner.finish_cycle`)
-runs after the command is out.  By default each odometry message runs a cycle
-(latency = compute time) and a timer at ``control_rate`` runs the cycle whenever odometry
-has not for 1.5 periods, so that stale odometry still stops the robot; with
-``cycle_on_odometry:=false`` the timer runs every cycle.  Any stop reason (no goal, medium
-unknown, stale odometry or obstacles, no limits yet, goal reached, an exception in the
-cycle) publishes a zero Twist and says why.
+runs after the command is out, and so does building the obstacle set of newly arrived
+points (``HybridPlanner.prepare_obstacles``, from a guard condition's callback).  By
+default each odometry message runs a cycle (latency = compute time) and a watchdog timer,
+restarted by each of those cycles, runs the cycle when odometry has not come for 1.5
+control periods (and every 1.5 periods after), so that stale odometry still stops the
+robot; with ``cycle_on_odometry:=false`` a timer at ``control_rate`` runs every cycle.
+Any stop reason (no goal, medium unknown, stale odometry or obstacles, no limits yet, goal
+reached, an exception in the cycle) publishes a zero Twist and says why.
 
 The active limits come from the dynamics server's ``active.*`` parameters: read once the
 server answers, then followed through ``/parameter_events``.  If the server disappears the
@@ -187,7 +189,11 @@ class Planner(Node):
         self._period = 1.0 / self.get_parameter('control_rate').value
         self._on_odometry = bool(self.get_parameter('cycle_on_odometry').value)
         self._odom_gate = CycleCredit(self._period)
-        self.create_timer(self._period, self._on_timer)
+        # With odometry driving the cycles the timer is a watchdog: restarted by every
+        # odometry cycle, it fires only 1.5 periods after the last one (an executor wake-up
+        # at the control rate only delayed the odometry that came just after it).
+        self._watchdog = self.create_timer(
+            1.5 * self._period if self._on_odometry else self._period, self._on_timer)
         self.create_timer(1.0, self._on_diagnostics)
         self.create_timer(1.0, self._poll_server)
 
@@ -240,6 +246,7 @@ class Planner(Node):
         self._odom.stamp = self._now()
         if self._on_odometry and self._odom_gate.due(self._odom.stamp):
             self._last_odom_cycle_t = self._odom.stamp
+            self._watchdog.reset()
             self._cycle()
 
     def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
