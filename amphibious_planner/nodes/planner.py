@@ -31,9 +31,9 @@ from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rcl_interfaces.srv import GetParameters
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_parameter_events
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import String
@@ -181,7 +181,10 @@ class Planner(Node):
         server = self.get_parameter('dynamics_server').value
         ns = self.get_namespace().rstrip('/')
         self._server = server if server.startswith('/') else f'{ns}/{server}'
-        self._params_client = AsyncParameterClient(self, self._server)
+        # one client of the server's get_parameters (AsyncParameterClient would add five
+        # more entities that every executor wait of the cycle walks through)
+        self._params_client = self.create_client(GetParameters,
+                                                 f'{self._server}/get_parameters')
         self._pending = None
         self._pending_since = 0.0
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
@@ -355,14 +358,14 @@ class Planner(Node):
             self._pending.cancel()           # lost with the server: ask again
             self.get_logger().warning(f'dynamics server {self._server}: no answer in 3 s; '
                                       'keeping the last limits', throttle_duration_sec=5.0)
-        if not self._params_client.services_are_ready():
+        if not self._params_client.service_is_ready():
             if self._limits is not None:
                 self.get_logger().warning(f'dynamics server {self._server} not available; '
                                           'keeping the last limits',
                                           throttle_duration_sec=5.0)
             return
         names = ['active.' + k for k in LIMIT_FIELDS]
-        self._pending = self._params_client.get_parameters(names)
+        self._pending = self._params_client.call_async(GetParameters.Request(names=names))
         self._pending_since = time.monotonic()
         self._pending.add_done_callback(lambda f: self._on_server_values(names, f))
 
