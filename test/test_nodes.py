@@ -284,6 +284,11 @@ def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, pa
     plan._prepared = (b, plan._now() - 0.6)        # b older than obstacle_timeout now
     c = cloud(1.4)
     assert plan._cycle_points(plan._now()) is c     # then the newest, built in the cycle
+    plan._prepare_obstacles()
+    assert not plan._prepare_due and plan._planner._prepared[0] is c
+    plan._cloud.stamp -= 1.0        # the cloud goes stale: no points, a set to build again
+    plan._prepared = (c, plan._prepared[1] - 1.0)
+    assert len(plan._cycle_points(plan._now())) == 0 and plan._prepare_due
 
 
 def ros_node_wall(ros, name):

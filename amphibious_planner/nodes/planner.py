@@ -269,7 +269,7 @@ class Planner(Node):
             pts = body_to_odom(pts, state.position, rot)
         cache.value, cache.stamp = pts, self._now()
         self._prepare_due = True
-        self._prepare_gc.trigger()
+        self._prepare_gc.trigger()      # (_obstacle_points does it too, once called)
 
     def _obstacle_points(self, now: float) -> np.ndarray:
         """Return the fresh cloud and scan points as one array (the same object until new ones)."""
@@ -282,6 +282,9 @@ class Planner(Node):
             self._points_since = min((c.stamp for c in fresh), default=math.inf)
             self._points = fresh[0].value if len(fresh) == 1 else \
                 np.vstack(self._points_from) if fresh else np.zeros((0, 3))
+            # new points, or a part went stale: their set is to be built
+            self._prepare_due = True
+            self._prepare_gc.trigger()
         return self._points
 
     def _cycle_points(self, now: float) -> np.ndarray:
@@ -303,10 +306,10 @@ class Planner(Node):
         """Build the obstacle set of the newest points (guard condition, off the cycle)."""
         if not self._prepare_due:
             return
+        points = self._obstacle_points(self._now())
         self._prepare_due = False
         if self._odom.value is None or self._limits is None:
             return
-        points = self._obstacle_points(self._now())
         try:
             built = self._planner.prepare_obstacles(points, self._odom.value[0].position,
                                                     self._medium, self._limits)
