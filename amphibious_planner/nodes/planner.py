@@ -11,7 +11,7 @@ runs after the command is out, and so does building the obstacle set of newly ar
 points (``HybridPlanner.prepare_obstacles``, from a guard condition's callback).  By
 default each odometry message runs a cycle (latency = compute time) and a watchdog timer,
 restarted by each of those cycles, runs the cycle when odometry has not come for 1.5
-control periods (and every 1.5 periods after), so that stale odometry still stops the
+control periods (and every period after), so that stale odometry still stops the
 robot; with ``cycle_on_odometry:=false`` a timer at ``control_rate`` runs every cycle.
 Any stop reason (no goal, medium unknown, stale odometry or obstacles, no limits yet, goal
 reached, an exception in the cycle) publishes a zero Twist and says why.
@@ -193,8 +193,11 @@ class Planner(Node):
         self._on_odometry = bool(self.get_parameter('cycle_on_odometry').value)
         self._odom_gate = CycleCredit(self._period)
         # With odometry driving the cycles the timer is a watchdog: restarted by every
-        # odometry cycle, it fires only 1.5 periods after the last one (an executor wake-up
-        # at the control rate only delayed the odometry that came just after it).
+        # odometry cycle, it fires 1.5 periods after the last one and then every period
+        # until odometry is back (an executor wake-up at the control rate only delayed the
+        # odometry that came just after it).
+        self._watch_wait_ns = int(round(1.5 * self._period * 1e9))
+        self._watch_late = False
         self._watchdog = self.create_timer(
             1.5 * self._period if self._on_odometry else self._period, self._on_timer)
         self.create_timer(1.0, self._on_diagnostics)
@@ -249,6 +252,9 @@ class Planner(Node):
         self._odom.stamp = self._now()
         if self._on_odometry and self._odom_gate.due(self._odom.stamp):
             self._last_odom_cycle_t = self._odom.stamp
+            if self._watch_late:
+                self._watch_late = False
+                self._watchdog.timer_period_ns = self._watch_wait_ns
             self._watchdog.reset()
             self._cycle()
 
@@ -429,10 +435,13 @@ class Planner(Node):
 
     def _on_timer(self) -> None:
         last = self._last_odom_cycle_t
-        if self._on_odometry and last is not None:
+        if self._on_odometry and last is not None and not self._watch_late:
             now = self._now()
             if last <= now < last + 1.5 * self._period:
                 return          # odometry is driving the cycles
+            self._watch_late = True     # odometry is late: a cycle every period from now
+            self._watchdog.timer_period_ns = int(round(self._period * 1e9))
+            self._watchdog.reset()
         self._cycle()
 
     def _cycle(self) -> None:
