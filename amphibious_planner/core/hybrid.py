@@ -170,12 +170,18 @@ class HybridPlanner:
         if not np.isfinite(centre).all():
             return False
         radius = cfg.crop_radius(limits) + PREPARED_SLACK_M
-        pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
-        obstacles = ObstacleSet(pts, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                                center=centre, crop_radius=radius,
-                                plane_band=cfg.land_height_band if planar else None)
+        obstacles = self._obstacle_set(np.asarray(cloud, dtype=float).reshape(-1, 3), centre,
+                                       radius, planar)
         self._prepared = (cloud, cfg, planar, centre, radius, obstacles)
         return True
+
+    def _obstacle_set(self, cloud: np.ndarray, centre: np.ndarray, radius: float,
+                      planar: bool) -> ObstacleSet:
+        """Build an obstacle set of ``cloud`` within ``radius`` of ``centre``."""
+        cfg = self.config
+        return ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
+                           center=centre, crop_radius=radius,
+                           plane_band=cfg.land_height_band if planar else None)
 
     def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
                       limits: DynamicLimits) -> Optional[ObstacleSet]:
@@ -259,9 +265,7 @@ class HybridPlanner:
         if planar:
             goal[2] = q[2]
         if obstacles is None:
-            obstacles = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                                    center=q, crop_radius=cfg.crop_radius(limits),
-                                    plane_band=cfg.land_height_band if planar else None)
+            obstacles = self._obstacle_set(cloud, q, cfg.crop_radius(limits), planar)
 
         status = TRACKING
         forces = None

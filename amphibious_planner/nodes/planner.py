@@ -197,6 +197,7 @@ class Planner(Node):
         # until odometry is back (an executor wake-up at the control rate only delayed the
         # odometry that came just after it).
         self._watch_wait_ns = int(round(1.5 * self._period * 1e9))
+        self._watch_period_ns = int(round(self._period * 1e9))
         self._watch_late = False
         self._watchdog = self.create_timer(
             1.5 * self._period if self._on_odometry else self._period, self._on_timer)
@@ -440,7 +441,7 @@ class Planner(Node):
             if last <= now < last + 1.5 * self._period:
                 return          # odometry is driving the cycles
             self._watch_late = True     # odometry is late: a cycle every period from now
-            self._watchdog.timer_period_ns = int(round(self._period * 1e9))
+            self._watchdog.timer_period_ns = self._watch_period_ns
             self._watchdog.reset()
         self._cycle()
 
