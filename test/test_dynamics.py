@@ -3,7 +3,7 @@
 from amphibious_planner.core.dynamics import blend, DynamicLimits, LimitBlender
 from amphibious_planner.core.medium_detector import (DetectorParams, LAND, MediumDetector,
                                                      UNKNOWN, WATER)
-from amphibious_planner.core.world import GRAVITY
+from amphibious_planner.core.medium_detector import GRAVITY
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest

@@ -6,8 +6,9 @@ from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import RobotState
 from amphibious_planner.core.hybrid import GOAL_REACHED, HybridPlanner, TRACKING, UNREACHABLE
 from amphibious_planner.core.medium_detector import DetectorParams, LAND, MediumDetector, WATER
-from amphibious_planner.core.simulation import simulate, SimulationSettings
-from amphibious_planner.core.world import GRAVITY, parse_world
+from amphibious_planner.core.medium_detector import GRAVITY
+from amphibious_planner.sim.loop import simulate, SimulationSettings
+from amphibious_planner.sim.world import parse_world
 import numpy as np
 import yaml
 

@@ -3,8 +3,8 @@
 from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import RobotState
 from amphibious_planner.core.hybrid import HybridPlanner
-from amphibious_planner.core.perception import SimulatedSensor
 from amphibious_planner.nodes.markers import plan_markers
+from amphibious_planner.sim.perception import SimulatedSensor
 from amphibious_planner.tools.bench_worlds import generate
 from builtin_interfaces.msg import Time
 import numpy as np

@@ -6,8 +6,8 @@ from amphibious_planner.core.hybrid import HybridPlanner
 from amphibious_planner.core.navigation_field import (carrot, cell_means, grid_clearance,
                                                       GuideParams, NavigationField,
                                                       ObstacleMemory)
-from amphibious_planner.core.perception import sample_cylinder, SimulatedSensor
-from amphibious_planner.core.simulation import simulate, SimulationSettings
+from amphibious_planner.sim.loop import simulate, SimulationSettings
+from amphibious_planner.sim.perception import sample_cylinder, SimulatedSensor
 from amphibious_planner.tools.bench_worlds import generate
 import numpy as np
 import pytest

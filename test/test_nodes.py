@@ -4,7 +4,7 @@ import math
 import subprocess
 
 from amphibious_planner.core.medium_detector import DetectorParams
-from amphibious_planner.core.world import GRAVITY
+from amphibious_planner.core.medium_detector import GRAVITY
 from amphibious_planner.nodes import qos
 from amphibious_planner.nodes.conversions import (points_to_cloud, sec_to_stamp,
                                                   state_to_odom)

@@ -6,7 +6,7 @@ from amphibious_planner.core import hybrid
 from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import RobotState
 from amphibious_planner.core.hybrid import HybridPlanner, PREPARED_SLACK_M
-from amphibious_planner.core.perception import SimulatedSensor
+from amphibious_planner.sim.perception import SimulatedSensor
 from amphibious_planner.tools.bench_worlds import generate
 import numpy as np
 import pytest

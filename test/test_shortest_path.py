@@ -2,7 +2,7 @@
 
 import math
 
-from amphibious_planner.core.world import parse_world
+from amphibious_planner.sim.world import parse_world
 from amphibious_planner.tools.shortest_path import shortest_path_length
 import pytest
 import yaml

@@ -1,10 +1,10 @@
 """Closed loops offline: the paper's cases, the amphibious demo, the fish model."""
 
 from amphibious_planner.core.dynamics import DynamicLimits
-from amphibious_planner.core.fish_model import FishModel, FishState
-from amphibious_planner.core.perception import SimulatedSensor
-from amphibious_planner.core.simulation import simulate, SimulationSettings
-from amphibious_planner.core.world import load_world, parse_world
+from amphibious_planner.sim.kinematic import FishModel, FishState
+from amphibious_planner.sim.loop import simulate, SimulationSettings
+from amphibious_planner.sim.perception import SimulatedSensor
+from amphibious_planner.sim.world import load_world, parse_world
 from conftest import world_file
 import numpy as np
 import pytest

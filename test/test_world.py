@@ -1,6 +1,6 @@
 """World files: every shipped one loads; broken ones fail with file, key and reason."""
 
-from amphibious_planner.core.world import load_world, parse_world, WorldError
+from amphibious_planner.sim.world import load_world, parse_world, WorldError
 from conftest import shipped_worlds, world_file
 import numpy as np
 import pytest

@@ -16,7 +16,9 @@ from dataclasses import dataclass
 import math
 from typing import List, Optional
 
-from .world import GRAVITY
+
+#: Gravity, m/s^2, for the hydrostatic depth (p - p_atm) / (rho g).
+GRAVITY = 9.80665
 
 UNKNOWN = 'unknown'
 LAND = 'land'

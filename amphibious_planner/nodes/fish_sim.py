@@ -2,7 +2,7 @@
 ``fish_sim``: the simulated robot fish in a world file, closing the loop over DDS.
 
 Subscribes ``cmd_vel`` (cached with its time; a command older than ``cmd_timeout`` counts
-as zero).  One wall-clock timer steps :class:`amphibious_planner.core.fish_model.FishModel`
+as zero).  One wall-clock timer steps :class:`amphibious_planner.sim.kinematic.FishModel`
 by ``1 / sim_rate`` simulated seconds and publishes ``clock`` (rosgraph_msgs/Clock) and
 ``odom``; ``pressure`` (atmospheric + rho g depth, optional noise) and ``obstacles``
 (surface points within ``sensor_range``, :class:`SimulatedSensor`) at their own simulated
@@ -28,11 +28,11 @@ from .conversions import body_to_odom, points_to_cloud, sec_to_stamp, state_to_o
 from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
-from ..core.fish_model import FishModel, FishParams
 from ..core.parameters import bool_spec, float_spec, int_spec, limit_specs, string_spec
-from ..core.perception import SimulatedSensor
-from ..core.world import load_world, WorldError
 from ..resources import world_path
+from ..sim.kinematic import FishModel, FishParams
+from ..sim.perception import SimulatedSensor
+from ..sim.world import load_world, WorldError
 
 LIMIT_SPECS = limit_specs('land') + limit_specs('water')
 NODE_SPECS = LIMIT_SPECS + (

@@ -17,8 +17,8 @@ import numpy as np
 from .bench_worlds import barn_path, barn_worlds, FAMILIES, generate
 from .shortest_path import shortest_path_length
 from ..core.config import load_section
-from ..core.simulation import METHODS, simulate, SimulationSettings
 from ..resources import config_path
+from ..sim.loop import METHODS, simulate, SimulationSettings
 
 #: A run that has not come 5 cm closer to the goal for this long (simulated) ends 'stuck'.
 STUCK_S = 120.0

@@ -15,7 +15,7 @@ from typing import Dict, List, Optional
 import numpy as np
 import yaml
 
-from ..core.world import parse_world, World, WorldError
+from ..sim.world import parse_world, World, WorldError
 
 FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
             'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing')

@@ -10,8 +10,8 @@ import sys
 from typing import Any, Dict, NoReturn, Optional
 
 from ..core.config import load_section, planner_config, planner_problems
-from ..core.world import load_world, World, WorldError
 from ..resources import config_path, world_path
+from ..sim.world import load_world, World, WorldError
 
 
 class UsageError(Exception):

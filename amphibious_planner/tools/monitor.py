@@ -17,9 +17,9 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from ..core.simulation import SimulationResult
-from ..core.world import World
 from ..nodes import qos
+from ..sim.loop import SimulationResult
+from ..sim.world import World
 
 
 class Monitor(Node):

@@ -22,9 +22,9 @@ import numpy as np
 
 from .common import add_config_arguments, ArgumentParser, fail, load_configs, UsageError
 from .plotting import draw_world_top, MEDIUM_COLOURS
-from ..core.simulation import simulate, SimulationSettings
-from ..core.world import load_world
 from ..resources import world_path
+from ..sim.loop import simulate, SimulationSettings
+from ..sim.world import load_world
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402,I100,I202 - after selecting the backend

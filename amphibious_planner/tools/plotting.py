@@ -12,7 +12,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.patches import Circle, Polygon
 import numpy as np
 
-from ..core.world import World
+from ..sim.world import World
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402,I100,I202 - after selecting the backend

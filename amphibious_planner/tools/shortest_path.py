@@ -17,7 +17,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..core.world import World
+from ..sim.world import World
 
 
 def _clearance(world: World, pts: np.ndarray, chunk: int = 20_000) -> np.ndarray:

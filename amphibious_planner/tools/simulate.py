@@ -15,7 +15,7 @@ from typing import List, Optional
 
 from .common import (add_config_arguments, ArgumentParser, fail, load_configs,
                      load_world_arg, UsageError)
-from ..core.simulation import METHODS, simulate, SimulationSettings
+from ..sim.loop import METHODS, simulate, SimulationSettings
 
 
 def build_parser() -> ArgumentParser:

@@ -23,17 +23,17 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
-from .config import detector_params, medium_limits, planner_config
-from .dynamic_window import RobotState
-from .dynamics import LimitBlender
-from .fish_model import FishModel, FishParams
-from .hybrid import GOAL_REACHED, HybridPlanner, PlannerConfig, UNREACHABLE
-from .improved_field import improved_forces, ProgressMonitor, VirtualGoalManager
-from .medium_detector import MediumDetector, UNKNOWN
-from .obstacles import ObstacleSet
+from .kinematic import FishModel, FishParams
 from .perception import SimulatedSensor
-from .potentials import traditional_forces
 from .world import World
+from ..core.config import detector_params, medium_limits, planner_config
+from ..core.dynamic_window import RobotState
+from ..core.dynamics import LimitBlender
+from ..core.hybrid import GOAL_REACHED, HybridPlanner, PlannerConfig, UNREACHABLE
+from ..core.improved_field import improved_forces, ProgressMonitor, VirtualGoalManager
+from ..core.medium_detector import MediumDetector, UNKNOWN
+from ..core.obstacles import ObstacleSet
+from ..core.potentials import traditional_forces
 
 METHODS = ('traditional_apf', 'improved_apf', 'dwa', 'hybrid')
 

@@ -19,8 +19,8 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from .dynamics import DynamicLimits
 from .world import World
+from ..core.dynamics import DynamicLimits
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-#: Water density, kg/m^3, and gravity, m/s^2, for the hydrostatic pressure.
+from ..core.medium_detector import GRAVITY
+
+#: Water density, kg/m^3, for the hydrostatic pressure (gravity: the detector's).
 WATER_DENSITY = 1000.0
-GRAVITY = 9.80665
 ATMOSPHERIC_PRESSURE = 101325.0  # Pa
 
 
