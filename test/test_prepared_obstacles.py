@@ -53,7 +53,7 @@ def test_prepared_set_decides_like_the_cycle_and_is_used(params, family, medium)
         prepared.prepare_obstacles(cloud, last, medium, limits)     # the pose one cycle ago
         last = pos.copy()
         a = prepared.plan(state, cloud, medium, limits, 0.1 * k)
-        used += a.obstacle_points == len(prepared._prepared[5])
+        used += a.obstacle_points == len(prepared._prepared.obstacles)
         b = plain.plan(state, cloud, medium, limits, 0.1 * k)
         np.testing.assert_array_equal(a.command, b.command)
         v, w, vz = (float(c) for c in a.command)

@@ -14,6 +14,7 @@ from .improved_field import ApfParams
 from .medium_detector import DetectorParams
 from .navigation_field import GuideParams
 from .parameters import build, load_params_file, resolve, SPECS_BY_SECTION
+from .terrain import TerrainParams
 
 
 def planner_config(values: Mapping[str, Any]) -> PlannerConfig:
@@ -21,6 +22,7 @@ def planner_config(values: Mapping[str, Any]) -> PlannerConfig:
     return PlannerConfig(apf=build(ApfParams, values, 'apf.'),
                          dwa=build(DwaParams, values, 'dwa.'),
                          guide=build(GuideParams, values, 'guide.'),
+                         terrain=build(TerrainParams, values, 'terrain.'),
                          robot_radius=float(values['robot_radius']),
                          goal_tolerance=float(values['goal_tolerance']),
                          voxel_size=float(values['voxel_size']),

@@ -51,6 +51,7 @@ class DwaParams:
     grid_resolution_3d: float = 0.05
     safety_margin: float = 0.05
     exact_clearance: bool = False
+    remember_obstacles: bool = True
 
 
 @dataclass(frozen=True)
@@ -248,6 +249,23 @@ def rollout_axes(state: RobotState, axes: tuple, horizon_s: float, dt: float,
     return (buf.reshape(3, -1, steps).transpose(1, 2, 0), yaws.reshape(-1, steps))
 
 
+def follow_floor(positions: np.ndarray, floor, offset: float) -> None:
+    """
+    Lift rollouts that would go below the bottom onto it, in place; (K, T, 3) metres.
+
+    A fish that sinks or dives onto the bottom rests on it and, driving on, follows it:
+    each step's height is the larger of the rollout's own change from the last step and
+    the floor there plus ``offset`` (z'_t = max(z'_{t-1} + dz_t, F_t + offset)), which is
+    z_t + max(0, running max over s <= t of (F_s + offset - z_s)).  Unknown floor (-inf)
+    lifts nothing.
+    """
+    z = positions[:, :, 2]
+    lift = floor.height_at(positions[:, :, 0], positions[:, :, 1]) + offset - z
+    np.maximum.accumulate(lift, axis=1, out=lift)
+    np.maximum(lift, 0.0, out=lift)
+    positions[:, :, 2] = z + lift
+
+
 # ----------------------------------------------------------------------------- terms
 def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
                  target: np.ndarray, planar: bool, arrive_radius: float) -> np.ndarray:
@@ -358,7 +376,8 @@ def normalise(term: np.ndarray, mask: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- choice
 def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
                 target: np.ndarray, params: DwaParams, dt: float, radius: float,
-                planar: bool, arrive_radius: float = 0.0) -> WindowResult:
+                planar: bool, arrive_radius: float = 0.0, floor=None,
+                floor_offset: float = 0.0) -> WindowResult:
     """
     Choose the command for one control period.
 
@@ -370,11 +389,15 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     :param radius: robot radius, m.
     :param planar: True on land.
     :param arrive_radius: rollouts passing this close to ``target`` score full heading.
+    :param floor: under water, the seen bottom (:class:`terrain.FloorGrid`) or None:
+        rollouts are kept ``floor_offset`` above it (:func:`follow_floor`).
     """
     window = dynamic_window(state, limits, dt, planar)
     axes = sample_axes(window, params, planar)
     commands = _grid(axes)
     positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)
+    if floor is not None and not planar:
+        follow_floor(positions, floor, floor_offset)
     res = params.grid_resolution_2d if planar else params.grid_resolution_3d
     # Inside the margin already (noise, a moving obstacle, a lagging robot): "escape
     # mode".  Nothing may get closer than now, and a candidate must end farther away than

@@ -38,10 +38,11 @@ import numpy as np
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
-from .navigation_field import (carrot, cell_means, GuideParams, GuidePath,
+from .navigation_field import (carrot, cell_keys, cell_means, GuideParams, GuidePath,
                                NavigationField, ObstacleMemory)
 from .obstacles import ObstacleSet
 from .potentials import FieldForces
+from .terrain import floor_points, FloorMap, ground_mask, TerrainParams
 
 # Status words (also published on planner/status).
 NO_GOAL = 'no_goal'
@@ -65,6 +66,7 @@ class PlannerConfig:
     apf: ApfParams = field(default_factory=ApfParams)
     dwa: DwaParams = field(default_factory=DwaParams)
     guide: GuideParams = field(default_factory=GuideParams)
+    terrain: TerrainParams = field(default_factory=TerrainParams)
     robot_radius: float = 0.3
     goal_tolerance: float = 0.2
     voxel_size: float = 0.05
@@ -78,6 +80,21 @@ class PlannerConfig:
         reach = math.hypot(limits.max_speed, limits.max_heave_speed) * self.dwa.horizon_s
         return (max(self.apf.rho0, reach + self.dwa.clearance_cap) + self.robot_radius
                 + 2.0 * self.voxel_size)
+
+
+@dataclass
+class PreparedObstacles:
+    """An obstacle set built ahead of its cycle (:meth:`HybridPlanner.prepare_obstacles`)."""
+
+    cloud: np.ndarray               # the points it was built from (identity is checked)
+    config: 'PlannerConfig'
+    planar: bool
+    centre: np.ndarray              # the pose it was cropped around
+    radius: float                   # its crop radius, m
+    obstacles: ObstacleSet
+    memory_version: int             # the obstacle memory it took remembered cells from
+    seen: Optional[np.ndarray]      # memory-lattice cells the cloud shows
+    remembered: np.ndarray          # the memory cells it added, (K, 3)
 
 
 @dataclass
@@ -126,7 +143,8 @@ class HybridPlanner:
         self._guide_last = None
         self._replan_due = None     # (cloud, q, t, target): the put-off periodic replan
         self._fresh_memory = False  # the stored path's memory news is not read yet
-        self._prepared = None       # (cloud, config, planar, centre, radius, ObstacleSet)
+        self._prepared: Optional[PreparedObstacles] = None
+        self.floor = FloorMap()
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -137,6 +155,7 @@ class HybridPlanner:
         """Forget time-based history (the clock jumped back)."""
         self.vgm.reset_progress()
         self.memory.clear()
+        self.floor.clear()
         self._blocked_since = None
         self._best_t = None
         self._forget_path()
@@ -145,6 +164,28 @@ class HybridPlanner:
         self._guide_last = None
         self._replan_due = None
         self._fresh_memory = False
+
+    def terrain_filter(self, points: np.ndarray, position: np.ndarray, rotation: np.ndarray,
+                       medium: str, t: float) -> np.ndarray:
+        """
+        Drop the terrain from points that came through a sensor mount (:mod:`terrain`).
+
+        On land the ground under the robot (pose at the data's moment); under water the
+        bottom, whose heights go to the floor map the dynamic window keeps rollouts above.
+
+        :param points: (N, 3) odom frame, m.
+        :param rotation: (3, 3) base_link -> odom (odometry's attitude).
+        :return: the obstacle points, (M, 3).
+        """
+        tp = self.config.terrain
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        if medium == 'land':
+            return np.compress(~ground_mask(pts, position, rotation, tp), pts, axis=0)
+        if medium == 'water':
+            terrain, keys, heights = floor_points(pts, tp)
+            self.floor.update(keys, heights, t, tp.floor_cell, tp.floor_memory_s)
+            return np.compress(~terrain, pts, axis=0)
+        return pts
 
     def prepare_obstacles(self, cloud: np.ndarray, position: np.ndarray, medium: str,
                           limits: DynamicLimits) -> bool:
@@ -170,33 +211,89 @@ class HybridPlanner:
         if not np.isfinite(centre).all():
             return False
         radius = cfg.crop_radius(limits) + PREPARED_SLACK_M
-        obstacles = self._obstacle_set(np.asarray(cloud, dtype=float).reshape(-1, 3), centre,
-                                       radius, planar)
-        self._prepared = (cloud, cfg, planar, centre, radius, obstacles)
+        points = np.asarray(cloud, dtype=float).reshape(-1, 3)
+        seen = self._seen_cells(points, centre, planar)
+        remembered = self._remembered(seen, centre, radius, planar)
+        self._prepared = PreparedObstacles(
+            cloud, cfg, planar, centre, radius,
+            self._obstacle_set(points, centre, radius, planar, remembered),
+            self.memory.version, seen, remembered)
         return True
 
     def _obstacle_set(self, cloud: np.ndarray, centre: np.ndarray, radius: float,
-                      planar: bool) -> ObstacleSet:
-        """Build an obstacle set of ``cloud`` within ``radius`` of ``centre``."""
+                      planar: bool, remembered: Optional[np.ndarray] = None) -> ObstacleSet:
+        """
+        Build an obstacle set of ``cloud`` within ``radius`` of ``centre``.
+
+        With ``dwa.remember_obstacles`` the cells the obstacle memory holds there that
+        the cloud does not show join it (:meth:`_remembered`; a sensor with a field of view
+        and shadows would otherwise forget a wall it turned away from); cells the cloud
+        shows are the cloud's alone, so with a sensor that sees everything in range nothing
+        changes.
+        """
         cfg = self.config
+        band = cfg.land_height_band if planar else None
+        if remembered is None:
+            remembered = self._remembered(self._seen_cells(cloud, centre, planar), centre,
+                                          radius, planar)
+        if len(remembered):
+            cloud = np.concatenate([cloud, remembered])
         return ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                           center=centre, crop_radius=radius,
-                           plane_band=cfg.land_height_band if planar else None)
+                           center=centre, crop_radius=radius, plane_band=band)
+
+    def _seen_cells(self, cloud: np.ndarray, centre: np.ndarray,
+                    planar: bool) -> Optional[np.ndarray]:
+        """Sorted memory-lattice keys of the cells the cloud shows (None: nothing to add)."""
+        mem = self.memory
+        if not self.config.dwa.remember_obstacles or not len(mem) or \
+                mem.points.shape[1] != (2 if planar else 3):
+            return None
+        sub = np.asarray(cloud, float).reshape(-1, 3)
+        if planar:
+            sub = sub[np.abs(sub[:, 2] - centre[2]) <= self.config.land_height_band]
+            return np.unique(cell_keys(sub[:, :2], self.config.voxel_size))
+        return np.unique(cell_keys(sub, self.config.voxel_size))
+
+    def _remembered(self, seen: Optional[np.ndarray], centre: np.ndarray, radius: float,
+                    planar: bool) -> np.ndarray:
+        """Memory cells within ``radius`` of ``centre`` not among ``seen``, (K, 3)."""
+        mem = self.memory
+        dim = 2 if planar else 3
+        if seen is None or not len(mem) or mem.points.shape[1] != dim:
+            return np.zeros((0, 3))
+        d = mem.points - centre[None, :dim]
+        near = np.einsum('ij,ij->i', d, d) <= radius * radius
+        keys = mem.keys[near]
+        pos = np.minimum(np.searchsorted(seen, keys), max(len(seen) - 1, 0))
+        unseen = (seen[pos] != keys) if len(seen) else np.ones(len(keys), dtype=bool)
+        pts = mem.points[near][unseen]
+        if planar:
+            pts = np.hstack([pts, np.full((len(pts), 1), centre[2])])
+        return pts
 
     def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
                       limits: DynamicLimits) -> Optional[ObstacleSet]:
         """Return the set :meth:`prepare_obstacles` built if it serves this cycle, else None."""
         p = self._prepared
-        if p is None or p[0] is not cloud or p[1] is not self.config or p[2] != planar:
+        if p is None or p.cloud is not cloud or p.config is not self.config or \
+                p.planar != planar:
             return None
-        d = q - p[3]
+        d = q - p.centre
         if planar:
             if abs(float(d[2])) > 1e-9:      # flattened onto its own height
                 return None
             off = math.hypot(float(d[0]), float(d[1]))
         else:
             off = float(np.linalg.norm(d))
-        return p[5] if off + self.config.crop_radius(limits) <= p[4] else None
+        if off + self.config.crop_radius(limits) > p.radius:
+            return None
+        if p.memory_version != self.memory.version:
+            # the memory changed since: the set serves if what it adds is still the same
+            now = self._remembered(p.seen, p.centre, p.radius, planar)
+            if now.shape != p.remembered.shape or not np.array_equal(now, p.remembered):
+                return None
+            p.memory_version = self.memory.version
+        return p.obstacles
 
     def finish_cycle(self) -> None:
         """
@@ -308,9 +405,11 @@ class HybridPlanner:
             arrive = 0.5 * cfg.goal_tolerance
         else:
             arrive = cfg.apf.virtual_goal_tolerance
+        floor = None if planar else self.floor.local(q, cfg.crop_radius(limits))
         result = plan_window(state, limits, obstacles, heading_target, cfg.dwa,
                              cfg.control_period, cfg.robot_radius, planar,
-                             arrive_radius=arrive)
+                             arrive_radius=arrive, floor=floor,
+                             floor_offset=cfg.terrain.base_height)
         command = clamp_command(result.command, limits, planar)
         if result.index < 0:
             status = BRAKING

@@ -145,6 +145,7 @@ class ObstacleMemory:
         self.points = np.zeros((0, dim))
         self._res = None
         self.learned = 0            # cells not in memory before the last update
+        self.version = getattr(self, 'version', 0) + 1      # changes with every update
 
     def update(self, points: np.ndarray, t: float, centre: np.ndarray, res: float,
                memory_s: float, reach: float) -> np.ndarray:
@@ -177,10 +178,19 @@ class ObstacleMemory:
         keep = (stamps >= t - memory_s) & \
             rows_all(np.abs(pts - np.asarray(centre, float)[None, :]) <= 2.0 * reach)
         self.keys, self.stamps, self.points = keys[keep], stamps[keep], pts[keep]
+        self.version += 1
         return self.points
 
     def __len__(self) -> int:
         return len(self.keys)
+
+
+def cell_keys(points: np.ndarray, res: float) -> np.ndarray:
+    """Return the int64 keys :func:`cell_means` gives the cells of (N, 2|3) points."""
+    ij = np.floor(np.asarray(points, float) / res).astype(np.int64)
+    if ij.shape[1] == 2:
+        return (ij[:, 0] << 32) + (ij[:, 1] & 0xFFFFFFFF)
+    return (ij[:, 0] << 42) + ((ij[:, 1] & 0x1FFFFF) << 21) + (ij[:, 2] & 0x1FFFFF)
 
 
 def cell_means(points: np.ndarray, res: float, centre: np.ndarray, half_side: float):

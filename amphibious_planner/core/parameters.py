@@ -141,6 +141,10 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('dwa.exact_clearance', False,
               'Score with exact clearances of every rollout point instead of cell-accurate '
               'ones (collision decisions are exact either way); slower.', 'bool'),
+    ParamSpec('dwa.remember_obstacles', True,
+              'The window also checks the obstacle cells the wavefront remembers '
+              '(guide.memory_s) that the current data do not show: what went out of the '
+              "sensor's field of view or behind another obstacle still counts.", 'bool'),
 )
 
 GUIDE_SPECS: Tuple[ParamSpec, ...] = (
@@ -155,7 +159,7 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
        'Extra cost w of cells near obstacles: 1 + w (1 - c/rho0)^2 at clearance c < rho0.'),
     _f('guide.memory_s', 60.0, 0.0, 3600.0,
        'The wavefront plans over obstacles seen within this time (0: only the current '
-       'cloud); the dynamic window always uses the current cloud only, s.'),
+       'cloud); with dwa.remember_obstacles the window checks them too, s.'),
     _f('guide.hysteresis', 0.25, 0.0, 0.9,
        'Cells along the previous path cost this fraction less, so that near-equal routes '
        'around an obstacle do not flip from cycle to cycle.'),
@@ -169,7 +173,31 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
        "the paper's 3-D force alone under water, m."),
 )
 
-PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + (
+TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
+    _f('terrain.base_height', 0.064, 0.0, 2.0,
+       'Height of base_link above the ground when the robot stands on it (its half '
+       'height), m: the ground plane on land lies this far below it along the body z '
+       'axis, and rollouts under water stay this far above the seen bottom.'),
+    _f('terrain.min_obstacle_height', 0.05, 0.0, 2.0,
+       'On land, sensor returns lower than this above the ground plane under the robot '
+       'are ground, not obstacles, m.'),
+    _f('terrain.floor_cell', 0.25, 0.05, 2.0,
+       'Under water, sonar returns are binned into columns this wide to find the bottom, '
+       'm.'),
+    _f('terrain.floor_max_slope', 0.7, 0.0, 10.0,
+       'Steepest bottom (rise over run) taken for floor; steeper surfaces are obstacles.'),
+    _f('terrain.floor_noise', 0.05, 0.0, 1.0,
+       'Height noise allowed between neighbouring floor columns on top of the slope, m.'),
+    _f('terrain.floor_band', 0.15, 0.0, 2.0,
+       "Returns up to this high above a floor column's lowest are the floor, m."),
+    _f('terrain.floor_min_area', 1.0, 0.0, 100.0,
+       'Smallest gentle patch taken for the bottom, m^2 (the underside of an obstacle is '
+       'smaller).'),
+    _f('terrain.floor_memory_s', 60.0, 0.0, 3600.0,
+       'Floor heights are remembered this long, s.'),
+)
+
+PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + TERRAIN_SPECS + (
     _f('control_rate', 10.0, 0.5, 200.0, 'Control loop rate, Hz.', read_only=True),
     _f('robot_radius', 0.3, 0.01, 5.0, 'Robot radius for clearance, m.'),
     _f('goal_tolerance', 0.2, 0.01, 10.0, 'Goal reached within this distance, m.'),

@@ -19,6 +19,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
+from .plant import Truth, yaw_matrix
 from .world import World
 from ..core.dynamics import DynamicLimits
 
@@ -127,3 +128,46 @@ class FishModel:
             else:
                 p[2] = float(np.clip(s.position[2] + climb * dt, ground, surface))
         return FishState(p, yaw, v, w, vz)
+
+
+class KinematicPlant:
+    """
+    :class:`FishModel` behind the plant interface (the ``ideal`` profile's plant).
+
+    The body is level (rotation about z only), the velocity is what the model integrates,
+    and a contact is the robot disc (``world.robot_radius``) touching an obstacle surface.
+    """
+
+    name = 'kinematic'
+
+    def __init__(self, world: World, limits: Dict[str, DynamicLimits],
+                 params: FishParams = FishParams(), seed: Optional[int] = 0):
+        self.world = world
+        self.model = FishModel(world, limits, params, seed=seed)
+        self.state = self.model.initial_state()
+        self._t = 0.0
+        self._contacts = 0
+        self._touching = False
+        self._penetration = 0.0
+
+    def truth(self) -> Truth:
+        """Return the current ground truth."""
+        s = self.state
+        rot = yaw_matrix(s.yaw)
+        vel = np.array([s.v * math.cos(s.yaw), s.v * math.sin(s.yaw), s.vz])
+        return Truth(self._t, s.position.copy(), rot, vel, s.w,
+                     self.model.true_medium(s.position), self._touching, self._contacts,
+                     self._penetration)
+
+    def step(self, command: np.ndarray, dt: float) -> Truth:
+        """Advance the model by ``dt`` under ``command``."""
+        self.state = self.model.step(self.state, np.asarray(command, float), dt)
+        self._t += dt
+        clearance = float(self.world.clearance(self.state.position[None])[0])
+        touching = clearance < 0.0
+        if touching and not self._touching:
+            self._contacts += 1
+        self._touching = touching
+        if touching:
+            self._penetration = max(self._penetration, -clearance)
+        return self.truth()

@@ -23,11 +23,10 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
-from .kinematic import FishModel, FishParams
 from .perception import SimulatedSensor
+from .profiles import make_rig, PROFILES
 from .world import World
 from ..core.config import detector_params, medium_limits, planner_config
-from ..core.dynamic_window import RobotState
 from ..core.dynamics import LimitBlender
 from ..core.hybrid import GOAL_REACHED, HybridPlanner, PlannerConfig, UNREACHABLE
 from ..core.improved_field import improved_forces, ProgressMonitor, VirtualGoalManager
@@ -36,6 +35,7 @@ from ..core.obstacles import ObstacleSet
 from ..core.potentials import traditional_forces
 
 METHODS = ('traditional_apf', 'improved_apf', 'dwa', 'hybrid')
+POINT_METHODS = ('traditional_apf', 'improved_apf')
 
 
 @dataclass(frozen=True)
@@ -49,8 +49,8 @@ class SimulationSettings:
     pressure_noise_std: float = 0.0
     seed: int = 0
     transition_steps: Optional[int] = None   # override dynamics.transition_steps
-    record_windows: bool = False
     stuck_time_s: Optional[float] = None     # end as 'stuck' after this long without progress
+    profile: str = 'ideal'                   # 'ideal' or 'robot' (sim/profiles.py)
 
 
 @dataclass
@@ -72,6 +72,11 @@ class SimulationResult:
     medium_switches: int
     final_goal_distance_m: float
     virtual_goals: int
+    profile: str = 'ideal'
+    plant: str = 'kinematic'
+    contacts: int = 0
+    max_penetration_m: float = 0.0
+    odometry_error_m: float = 0.0
     positions: np.ndarray = field(repr=False, default=None)
     commands: np.ndarray = field(repr=False, default=None)
     media: List[str] = field(repr=False, default_factory=list)
@@ -80,7 +85,6 @@ class SimulationResult:
     limits: List[Any] = field(repr=False, default_factory=list)
     obstacle_distances: np.ndarray = field(repr=False, default=None)
     virtual_goal_points: List[np.ndarray] = field(repr=False, default_factory=list)
-    windows: List[Any] = field(repr=False, default_factory=list)
 
     def summary(self) -> Dict[str, Any]:
         """Return the JSON object of ``simulate --json`` (DESIGN.md keys first)."""
@@ -102,6 +106,11 @@ class SimulationResult:
             'max_step_ms': num(self.max_step_ms, 3),
             'final_goal_distance_m': num(self.final_goal_distance_m),
             'virtual_goals': int(self.virtual_goals),
+            'profile': self.profile,
+            'plant': self.plant,
+            'contacts': int(self.contacts),
+            'max_penetration_m': num(self.max_penetration_m, 5),
+            'odometry_error_m': num(self.odometry_error_m),
         }
 
 
@@ -123,17 +132,29 @@ def simulate(world: World, method: str, planner_values: Mapping[str, Any],
     """
     if method not in METHODS:
         raise ValueError(f'unknown method {method!r} (choose from {", ".join(METHODS)})')
+    if settings.profile not in PROFILES:
+        raise ValueError(f'unknown profile {settings.profile!r} '
+                         f'(choose from {", ".join(PROFILES)})')
     cfg = planner_config(planner_values)
-    # The world says how big this robot is and how close counts as arrived.
-    cfg = replace(cfg, robot_radius=world.robot_radius, goal_tolerance=world.goal_tolerance)
-    sensor = SimulatedSensor(world, settings.sensor_range, settings.sensor_resolution,
-                             settings.sensor_noise_std, settings.seed)
-    if method in ('traditional_apf', 'improved_apf'):
+    # The world says how big this robot is and how close counts as arrived.  With a
+    # drifting odometry the planner is asked for half the world's tolerance; the other half
+    # is left to the odometry error (success is judged on the true position).
+    tolerance = world.goal_tolerance * (0.5 if settings.profile == 'robot' else 1.0)
+    cfg = replace(cfg, robot_radius=world.robot_radius, goal_tolerance=tolerance)
+    if method in POINT_METHODS:
+        if settings.profile != 'ideal':
+            raise ValueError(f'{method} moves a point robot: it runs in the ideal profile '
+                             'only')
+        sensor = SimulatedSensor(world, settings.sensor_range, settings.sensor_resolution,
+                                 settings.sensor_noise_std, settings.seed)
         return _point_apf(world, method, cfg, sensor)
     steps = dynamics_values['transition_steps'] if settings.transition_steps is None \
         else settings.transition_steps
-    return _fish_loop(world, method, cfg, medium_limits(dynamics_values), int(steps),
-                      detector_params(detector_values), sensor, settings)
+    limits = medium_limits(dynamics_values)
+    rig = make_rig(settings.profile, world, limits, settings.sensor_range,
+                   settings.sensor_resolution, settings.sensor_noise_std, settings.seed)
+    return _fish_loop(world, method, cfg, limits, int(steps),
+                      detector_params(detector_values), rig, settings)
 
 
 def _point_apf(world: World, method: str, cfg: PlannerConfig,
@@ -230,12 +251,9 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
 
 
 def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition_steps,
-               det_params, sensor: SimulatedSensor,
-               settings: SimulationSettings) -> SimulationResult:
+               det_params, rig, settings: SimulationSettings) -> SimulationResult:
     """Run the robot fish under the dynamic window (``dwa``) or the hybrid planner."""
     dt = cfg.control_period
-    fish = FishModel(world, limits, FishParams(), seed=settings.seed)
-    state = fish.initial_state()
     detector = MediumDetector(det_params)
     blender: Optional[LimitBlender] = None
     planner = HybridPlanner(cfg, use_apf=(method == 'hybrid'))
@@ -243,9 +261,11 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
     rng = np.random.default_rng(settings.seed + 1)
     max_time = settings.max_time_s or default_max_time(world)
     max_steps = int(math.ceil(max_time / dt))
+    truth = rig.truth()
+    planar_goal = str(world.medium_at(world.goal[None])[0]) == 'land'
 
-    positions = [state.position.copy()]
-    commands, media, true_media, statuses, limit_log, windows = [], [], [], [], [], []
+    positions = [truth.position.copy()]
+    commands, media, true_media, statuses, limit_log = [], [], [], [], []
     vg_points: List[np.ndarray] = []
     step_times = []
     reached = collided = False
@@ -254,10 +274,9 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
     t_start = time.perf_counter()
     best_goal = math.inf
     best_t = 0.0
-    k = 0
     for k in range(max_steps):
         t = k * dt
-        pressure = float(world.pressure_at(state.position[None])[0])
+        pressure = float(world.pressure_at(truth.position[None])[0])
         if settings.pressure_noise_std > 0.0:
             pressure += float(rng.normal(0.0, settings.pressure_noise_std))
         medium = detector.update(pressure, t)
@@ -269,35 +288,34 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
             active = blender.step()
         else:
             active = limits['land']
-        cloud = sensor.sense(state.position)
+        cloud = rig.observe(planner, medium, t)
         t0 = time.perf_counter()
-        res = planner.plan(RobotState(state.position, state.yaw, state.v, state.w, state.vz),
-                           cloud, medium, active, t)
+        res = planner.plan(rig.state(), cloud, medium, active, t)
         step_times.append(time.perf_counter() - t0)
         commands.append(res.command.copy())
         media.append(medium)
-        true_media.append(fish.true_medium(state.position))
+        true_media.append(truth.medium)
         statuses.append(res.status)
         limit_log.append(active)
-        if settings.record_windows:
-            windows.append(res.window)
         if res.virtual_goal is not None and (not vg_points or
                                              not np.allclose(vg_points[-1], res.virtual_goal)):
             vg_points.append(res.virtual_goal.copy())
         if res.status == GOAL_REACHED:
-            reached, status = True, 'reached'
+            reached = _true_goal_distance(world, truth.position, planar_goal) <= \
+                world.goal_tolerance
+            status = 'reached' if reached else 'reached_by_odometry_only'
             break
         if res.status == UNREACHABLE:
             status = UNREACHABLE
             break
-        new = fish.step(state, res.command, dt)
-        length += float(np.linalg.norm(new.position - state.position))
-        state = new
-        positions.append(state.position.copy())
-        if world.clearance(state.position[None])[0] < 0.0:
+        new = rig.advance(res.command, dt)
+        length += float(np.linalg.norm(new.position - truth.position))
+        truth = new
+        positions.append(truth.position.copy())
+        if truth.contacts:
             collided, status = True, 'collided'
             break
-        d_goal = float(np.linalg.norm(world.goal - state.position))
+        d_goal = float(np.linalg.norm(world.goal - truth.position))
         if d_goal < best_goal - 0.05:
             best_goal, best_t = d_goal, t
         elif settings.stuck_time_s is not None and t - best_t > settings.stuck_time_s:
@@ -313,9 +331,17 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
         max_step_ms=1e3 * float(np.max(step_times)) if step_times else 0.0,
         path_length_m=length, min_clearance_m=float(clear.min()),
         medium_switches=detector.switches,
-        final_goal_distance_m=float(np.linalg.norm(world.goal - state.position)),
+        final_goal_distance_m=float(np.linalg.norm(world.goal - truth.position)),
         virtual_goals=planner.vgm.escapes if method == 'hybrid' else 0,
+        profile=rig.profile, plant=rig.plant.name, contacts=truth.contacts,
+        max_penetration_m=truth.max_penetration_m,
+        odometry_error_m=rig.odometry_error(),
         positions=pos, commands=np.array(commands).reshape(-1, 3), media=media,
         true_media=true_media, statuses=statuses, limits=limit_log,
-        obstacle_distances=world.obstacle_distances(pos), virtual_goal_points=vg_points,
-        windows=windows)
+        obstacle_distances=world.obstacle_distances(pos), virtual_goal_points=vg_points)
+
+
+def _true_goal_distance(world: World, position: np.ndarray, planar: bool) -> float:
+    """Distance of the true position to the goal: horizontal for a goal on land."""
+    d = world.goal - position
+    return float(np.hypot(d[0], d[1]) if planar else np.linalg.norm(d))

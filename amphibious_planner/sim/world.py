@@ -43,12 +43,15 @@ class Water:
     :param surface_z: metres, height of the free surface.
     :param depth: metres, depth of the flat bottom below the surface.
     :param shore_slope: rise over run of the bottom near the shoreline.
+    :param current: (3,) velocity of the water, world frame, m/s (the ``robot`` profile's
+        plant drifts with it; the planner is not told).
     """
 
     polygon: np.ndarray
     surface_z: float = 0.0
     depth: float = 3.0
     shore_slope: float = 0.5
+    current: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True)
@@ -361,8 +364,8 @@ def parse_world(text: str, source: str = '<string>', default_name: str = 'world'
 
     water = None
     if doc.get('water') is not None:
-        wd = r.mapping(doc['water'], 'water', {'polygon', 'surface_z', 'depth', 'shore_slope'},
-                       ['polygon'])
+        wd = r.mapping(doc['water'], 'water',
+                       {'polygon', 'surface_z', 'depth', 'shore_slope', 'current'}, ['polygon'])
         poly = wd['polygon']
         if not isinstance(poly, list) or len(poly) < 3:
             r.fail('water.polygon', 'expected a list of at least 3 [x, y] vertices')
@@ -376,7 +379,8 @@ def parse_world(text: str, source: str = '<string>', default_name: str = 'world'
                       surface_z=r.number(wd.get('surface_z', 0.0), 'water.surface_z'),
                       depth=r.number(wd.get('depth', 3.0), 'water.depth', positive=True),
                       shore_slope=r.number(wd.get('shore_slope', 0.5), 'water.shore_slope',
-                                           positive=True))
+                                           positive=True),
+                      current=r.vector(wd.get('current', [0.0, 0.0, 0.0]), 'water.current'))
 
     sph = np.array(spheres, dtype=float).reshape(-1, 4)
     cyl = np.array(cylinders, dtype=float).reshape(-1, 3)

@@ -1,0 +1,202 @@
+"""
+Terrain in raw sensor data: the ground a lidar grazes and the bottom a sonar sees.
+
+A sensor sees the surface the robot stands on as well as its obstacles.  Points that come
+through a sensor mount (``sensor_transforms`` or tf2) pass through here before they are
+cached; clouds published in ``odom`` or ``base_link`` are taken as obstacles already (the
+output of a perception stack).
+
+* On land (:func:`ground_mask`): the robot stands on the ground, so the ground near it is
+  the plane through its contact point, normal to its body z axis (odometry's attitude).
+  Returns less than ``min_obstacle_height`` above that plane are ground, as a costmap's
+  ``min_obstacle_height`` does; on a slope the plane tilts with the robot.
+* Under water (:func:`floor_points`): the bottom is the lowest surface the sonar sees, and
+  it is large and gentle.  The returns are binned into ``floor_cell`` columns; a column's
+  floor height is its lowest return; a column is gentle when its height differs from every
+  seen neighbour's by at most ``floor_max_slope`` (plus the noise) over the distance; gentle
+  columns joined into a patch of at least ``floor_min_area`` are the floor, and returns
+  within ``floor_band`` above its height are terrain.  The underside of a sphere or a
+  pillar's foot is not large enough to be floor on its own (a 0.5 m sphere's gentle cap
+  spans 0.3 m^2).
+* :class:`FloorMap` remembers the floor heights seen (``floor_memory_s``) so the dynamic
+  window can keep every rollout above the bottom: a fish on the bottom follows it (the
+  rollouts are lifted onto it, as the body is) and no rollout escapes downward through it.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Tuple
+
+import numpy as np
+from scipy.ndimage import label
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class TerrainParams:
+    """See :data:`parameters.TERRAIN_SPECS`."""
+
+    base_height: float = 0.064
+    min_obstacle_height: float = 0.05
+    floor_cell: float = 0.25
+    floor_max_slope: float = 0.7
+    floor_band: float = 0.15
+    floor_min_area: float = 1.0
+    floor_noise: float = 0.05
+    floor_memory_s: float = 60.0
+
+
+def ground_mask(points: np.ndarray, position: np.ndarray, rotation: np.ndarray,
+                params: TerrainParams) -> np.ndarray:
+    """
+    Tell which points are ground under a robot standing on it (land).
+
+    :param points: (N, 3) odom frame, m.
+    :param position: (3,) base_link origin in odom.
+    :param rotation: (3, 3) base_link -> odom.
+    :return: (N,) bool, True for ground.
+    """
+    up = np.asarray(rotation, float)[:, 2]
+    contact = np.asarray(position, float) - params.base_height * up
+    height = (np.asarray(points, float).reshape(-1, 3) - contact[None, :]) @ up
+    return height < params.min_obstacle_height
+
+
+def floor_points(points: np.ndarray, params: TerrainParams
+                 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Find the bottom in one sonar ping (see the module docstring).
+
+    :param points: (N, 3) odom frame, m.
+    :return: (terrain mask (N,) bool, floor cell keys (K,) int64, floor heights (K,) m).
+    """
+    pts = np.asarray(points, float).reshape(-1, 3)
+    none = (np.zeros(len(pts), dtype=bool), np.zeros(0, dtype=np.int64), np.zeros(0))
+    if len(pts) == 0:
+        return none
+    c = params.floor_cell
+    ij = np.floor(pts[:, :2] / c).astype(np.int64)
+    lo = ij.min(axis=0)
+    dims = ij.max(axis=0) - lo + 1
+    if int(dims[0]) * int(dims[1]) > 4_000_000:
+        return none                 # a ping spans kilometres: not a sonar's
+    local = ij - lo
+    flat = local[:, 0] * dims[1] + local[:, 1]
+    height = np.full(int(dims[0]) * int(dims[1]), np.inf)
+    np.minimum.at(height, flat, pts[:, 2])
+    height = height.reshape(dims)
+    seen = np.isfinite(height)
+    # a column is gentle when no seen neighbour is steeper than the limit (+ noise)
+    pad = np.pad(height, 1, constant_values=np.nan)
+    gentle = seen.copy()
+    has_neighbour = np.zeros_like(seen)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            nb = pad[1 + di:1 + di + dims[0], 1 + dj:1 + dj + dims[1]]
+            ok = np.isfinite(nb) & np.isfinite(height)
+            step = params.floor_max_slope * c * math.hypot(di, dj) + params.floor_noise
+            with np.errstate(invalid='ignore'):
+                steep = ok & (np.abs(height - nb) > step)
+            gentle &= ~steep
+            has_neighbour |= ok
+    gentle &= has_neighbour
+    labels, n = label(gentle, structure=_EIGHT)
+    if n == 0:
+        return none
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    big = sizes * c * c >= params.floor_min_area
+    big[0] = False
+    floor = big[labels]
+    on_floor = floor.ravel()[flat]
+    terrain = on_floor & (pts[:, 2] <= height.ravel()[flat] + params.floor_band)
+    fi, fj = np.nonzero(floor)
+    keys = _keys(fi + lo[0], fj + lo[1])
+    order = np.argsort(keys)
+    return terrain, keys[order], height[fi, fj][order]
+
+
+def _keys(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    return (np.asarray(i, np.int64) << 32) + (np.asarray(j, np.int64) & 0xFFFFFFFF)
+
+
+class FloorMap:
+    """Floor heights seen in the last ``floor_memory_s`` seconds, per ``floor_cell`` column."""
+
+    def __init__(self):
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the floor (clock jumped back, a new medium)."""
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.heights = np.zeros(0)
+        self.stamps = np.zeros(0)
+        self.cell: Optional[float] = None
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def update(self, keys: np.ndarray, heights: np.ndarray, t: float, cell: float,
+               memory_s: float) -> None:
+        """Take one ping's floor columns (sorted keys); newer heights replace older ones."""
+        if self.cell != cell or (len(self.stamps) and t < self.stamps.max()):
+            self.clear()
+            self.cell = cell
+        if len(keys):
+            pos = np.searchsorted(self.keys, keys)
+            pos_c = np.minimum(pos, max(len(self.keys) - 1, 0))
+            seen = (self.keys[pos_c] == keys) if len(self.keys) else \
+                np.zeros(len(keys), dtype=bool)
+            self.heights[pos_c[seen]] = heights[seen]
+            self.stamps[pos_c[seen]] = t
+            new = ~seen
+            if new.any():
+                k = np.concatenate([self.keys, keys[new]])
+                order = np.argsort(k, kind='stable')
+                self.keys = k[order]
+                self.heights = np.concatenate([self.heights, heights[new]])[order]
+                self.stamps = np.concatenate([self.stamps,
+                                              np.full(int(new.sum()), float(t))])[order]
+        keep = self.stamps >= t - memory_s
+        if not keep.all():
+            self.keys, self.heights, self.stamps = \
+                self.keys[keep], self.heights[keep], self.stamps[keep]
+
+    def local(self, centre: np.ndarray, half_side: float) -> Optional['FloorGrid']:
+        """Return the floor around ``centre`` as a dense grid (None where nothing is known)."""
+        if not len(self.keys):
+            return None
+        c = self.cell
+        w = int(math.ceil(half_side / c)) + 1
+        ci, cj = int(math.floor(centre[0] / c)), int(math.floor(centre[1] / c))
+        i = self.keys >> 32
+        j = (self.keys & 0xFFFFFFFF).astype(np.int64)
+        j = np.where(j >= 2 ** 31, j - 2 ** 32, j)
+        near = (np.abs(i - ci) <= w) & (np.abs(j - cj) <= w)
+        if not near.any():
+            return None
+        grid = np.full((2 * w + 1, 2 * w + 1), -np.inf)
+        grid[i[near] - ci + w, j[near] - cj + w] = self.heights[near]
+        return FloorGrid(grid, ci - w, cj - w, c)
+
+
+@dataclass(frozen=True)
+class FloorGrid:
+    """A dense patch of the floor map: heights (m, -inf unknown) of cells from (i0, j0)."""
+
+    heights: np.ndarray
+    i0: int
+    j0: int
+    cell: float
+
+    def height_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Floor height under each (x, y), same shape; -inf where unknown or off the patch."""
+        i = np.floor(x / self.cell).astype(np.int64) - self.i0
+        j = np.floor(y / self.cell).astype(np.int64) - self.j0
+        n, m = self.heights.shape
+        inside = (i >= 0) & (i < n) & (j >= 0) & (j < m)
+        out = np.full(np.shape(x), -np.inf)
+        out[inside] = self.heights[i[inside], j[inside]]
+        return out

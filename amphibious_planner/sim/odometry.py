@@ -1,0 +1,104 @@
+"""
+Odometry as a robot has it: dead reckoning from the body's velocity, drifting from the truth.
+
+The robot measures its velocity over ground in the body frame (leg odometry on land, a
+Doppler velocity log under water) and its yaw rate (a gyro); roll and pitch come from the
+IMU's gravity vector and are taken as true.  Each run draws, from its seed:
+
+* a speed scale error ``s`` ~ N(0, ``scale_std``), clipped to +-``scale_max``: every
+  measured velocity is (1 + s) times the true one;
+* a gyro bias ``b`` ~ N(0, ``yaw_bias_std``) rad/s, clipped to +-``yaw_bias_max``;
+
+and every sample adds white noise (``speed_noise``, ``yaw_rate_noise``).  The pose is the
+integral of the measured velocity rotated by the integrated heading (trapezoid rule at the
+update rate).  Over a run of length L metres and T seconds the position error is bounded by
+``|s| L + |b| T L / 2`` plus the integrated noise (:meth:`OdometryErrors.bound`).
+The truth is never given to the planner; it is published apart, for scoring only.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional
+
+import numpy as np
+
+from .plant import Truth, yaw_matrix
+
+
+@dataclass(frozen=True)
+class OdometryErrors:
+    """
+    The error model (documented figures for a DVL/leg-odometry + MEMS gyro robot).
+
+    :param scale_std: 0.2 % speed scale error (1 sigma; a Doppler log's is 0.2-0.5 %),
+        clipped at ``scale_max`` (0.6 %).
+    :param yaw_bias_std: gyro bias after calibration, 3e-5 rad/s (6 deg/h, a good MEMS
+        gyro), clipped at ``yaw_bias_max`` (1e-4 rad/s).
+    :param speed_noise: m/s per sample, white.
+    :param yaw_rate_noise: rad/s per sample, white.
+    """
+
+    scale_std: float = 0.002
+    scale_max: float = 0.006
+    yaw_bias_std: float = 3e-5
+    yaw_bias_max: float = 1e-4
+    speed_noise: float = 0.005
+    yaw_rate_noise: float = 0.002
+
+    def bound(self, length: float, duration: float, dt: float, sigmas: float = 4.0) -> float:
+        """
+        Largest position error after ``length`` m in ``duration`` s (updates every ``dt``).
+
+        Scale and bias at their clip limits, the noise random walk at ``sigmas`` standard
+        deviations: speed noise integrates to sigma sqrt(T dt); the heading's noise
+        (sigma_w sqrt(T dt)) swings the path by at most that angle times L.
+        """
+        walk = math.sqrt(duration * dt)
+        return (self.scale_max * length + 0.5 * self.yaw_bias_max * duration * length
+                + sigmas * (self.speed_noise * walk * math.sqrt(3.0)
+                            + self.yaw_rate_noise * walk * length))
+
+
+class DeadReckoning:
+    """
+    The odometry pose (``odom`` frame, which starts at the true start pose) and twist.
+
+    :param start: the truth at the start (odom's origin coincides with it).
+    """
+
+    def __init__(self, start: Truth, errors: OdometryErrors = OdometryErrors(),
+                 seed: Optional[int] = 0):
+        rng = np.random.default_rng(seed)
+        self.errors = errors
+        self.scale = float(np.clip(rng.normal(0.0, errors.scale_std), -errors.scale_max,
+                                   errors.scale_max))
+        self.yaw_bias = float(np.clip(rng.normal(0.0, errors.yaw_bias_std),
+                                      -errors.yaw_bias_max, errors.yaw_bias_max))
+        self._rng = rng
+        self.position = start.position.astype(float).copy()
+        self.yaw = start.yaw
+        self.rotation = start.rotation.copy()
+        self.linear = np.zeros(3)           # body frame, m/s (what odometry's twist says)
+        self.yaw_rate = 0.0
+        self._world_velocity = np.zeros(3)
+        self.t = start.t
+
+    def update(self, truth: Truth) -> None:
+        """Integrate up to ``truth.t`` from the measurement of the body at that instant."""
+        dt = truth.t - self.t
+        if dt <= 0.0:
+            return
+        e = self.errors
+        rng = self._rng
+        body_true = truth.body_velocity
+        self.linear = (1.0 + self.scale) * body_true + rng.normal(0.0, e.speed_noise, 3)
+        noise = float(rng.normal(0.0, e.yaw_rate_noise))
+        self.yaw_rate = truth.yaw_rate + self.yaw_bias + noise
+        self.yaw = (self.yaw + self.yaw_rate * dt + math.pi) % (2.0 * math.pi) - math.pi
+        # attitude: the odometry heading with the true roll and pitch (the IMU's gravity)
+        tilt = yaw_matrix(-truth.yaw) @ truth.rotation
+        self.rotation = yaw_matrix(self.yaw) @ tilt
+        velocity = self.rotation @ self.linear
+        self.position = self.position + 0.5 * (velocity + self._world_velocity) * dt
+        self._world_velocity = velocity
+        self.t = truth.t
