@@ -165,8 +165,8 @@ class HybridPlanner:
         self._replan_due = None
         self._fresh_memory = False
 
-    def terrain_filter(self, points: np.ndarray, position: np.ndarray, rotation: np.ndarray,
-                       medium: str, t: float) -> np.ndarray:
+    def terrain_filter(self, points: np.ndarray, sensor: np.ndarray, position: np.ndarray,
+                       rotation: np.ndarray, medium: str, t: float) -> np.ndarray:
         """
         Drop the terrain from points that came through a sensor mount (:mod:`terrain`).
 
@@ -174,6 +174,7 @@ class HybridPlanner:
         bottom, whose heights go to the floor map the dynamic window keeps rollouts above.
 
         :param points: (N, 3) odom frame, m.
+        :param sensor: (3,) the sensor's origin in odom.
         :param rotation: (3, 3) base_link -> odom (odometry's attitude).
         :return: the obstacle points, (M, 3).
         """
@@ -182,7 +183,7 @@ class HybridPlanner:
         if medium == 'land':
             return np.compress(~ground_mask(pts, position, rotation, tp), pts, axis=0)
         if medium == 'water':
-            terrain, keys, heights = floor_points(pts, tp)
+            terrain, keys, heights = floor_points(pts, tp, float(sensor[2]))
             self.floor.update(keys, heights, t, tp.floor_cell, tp.floor_memory_s)
             return np.compress(~terrain, pts, axis=0)
         return pts

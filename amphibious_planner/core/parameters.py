@@ -190,9 +190,9 @@ TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
        'Height noise allowed between neighbouring floor columns on top of the slope, m.'),
     _f('terrain.floor_band', 0.15, 0.0, 2.0,
        "Returns up to this high above a floor column's lowest are the floor, m."),
-    _f('terrain.floor_min_area', 1.0, 0.0, 100.0,
-       'Smallest gentle patch taken for the bottom, m^2 (the underside of an obstacle is '
-       'smaller).'),
+    _f('terrain.floor_min_area', 2.0, 0.0, 100.0,
+       'Smallest gentle patch taken for the bottom, m^2 (the top or the front of an '
+       'obstacle is smaller; a sonar ping sees tens of square metres of bottom).'),
     _f('terrain.floor_memory_s', 60.0, 0.0, 3600.0,
        'Floor heights are remembered this long, s.'),
 )

@@ -88,22 +88,25 @@ class SensorFrames:
         return ', '.join(repr(f) for f in [self.odom, self.base] + sorted(self.mounts))
 
     def to_odom(self, frame: str, points: np.ndarray, position: Optional[np.ndarray],
-                rotation: Optional[np.ndarray]) -> Tuple[np.ndarray, bool]:
+                rotation: Optional[np.ndarray]) -> Tuple[np.ndarray, Optional[np.ndarray]]:
         """
         Transform points in ``frame`` into ``odom`` with the odometry pose.
 
-        :return: (points (N, 3), whether they came through a sensor mount).
+        :return: (points (N, 3), the sensor's origin in odom when they came through a
+            mount, else None).
         :raises KeyError: an unknown frame.
         :raises ValueError: a body or sensor frame before any odometry.
         """
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         if frame == self.odom:
-            return pts, False
+            return pts, None
         mount = self.mounts.get(frame)
         if mount is None and frame != self.base:
             raise KeyError(frame)
         if position is None or rotation is None:
             raise ValueError(f'points in {frame!r} before any odometry')
-        if mount is not None:
-            pts = mount.apply(pts)
-        return pts @ np.asarray(rotation).T + np.asarray(position)[None, :], mount is not None
+        rot = np.asarray(rotation)
+        pos = np.asarray(position, dtype=float)
+        if mount is None:
+            return pts @ rot.T + pos[None, :], None
+        return mount.apply(pts) @ rot.T + pos[None, :], rot @ mount.translation + pos

@@ -15,9 +15,11 @@ output of a perception stack).
   floor height is its lowest return; a column is gentle when its height differs from every
   seen neighbour's by at most ``floor_max_slope`` (plus the noise) over the distance; gentle
   columns joined into a patch of at least ``floor_min_area`` are the floor, and returns
-  within ``floor_band`` above its height are terrain.  The underside of a sphere or a
-  pillar's foot is not large enough to be floor on its own (a 0.5 m sphere's gentle cap
-  spans 0.3 m^2).
+  within ``floor_band`` above its height are terrain.  Only returns below the sensor can
+  be floor (a beam that goes up hits the underside of something); the top or the front of
+  an obstacle, or a pillar's foot, is not large enough to be floor on its own (the whole
+  underside of a 0.5 m sphere spans 1 m^2 of columns, while the bottom a sonar sees in one
+  ping spans tens).
 * :class:`FloorMap` remembers the floor heights seen (``floor_memory_s``) so the dynamic
   window can keep every rollout above the bottom: a fish on the bottom follows it (the
   rollouts are lifted onto it, as the body is) and no rollout escapes downward through it.
@@ -42,7 +44,7 @@ class TerrainParams:
     floor_cell: float = 0.25
     floor_max_slope: float = 0.7
     floor_band: float = 0.15
-    floor_min_area: float = 1.0
+    floor_min_area: float = 2.0
     floor_noise: float = 0.05
     floor_memory_s: float = 60.0
 
@@ -63,16 +65,26 @@ def ground_mask(points: np.ndarray, position: np.ndarray, rotation: np.ndarray,
     return height < params.min_obstacle_height
 
 
-def floor_points(points: np.ndarray, params: TerrainParams
-                 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def floor_points(points: np.ndarray, params: TerrainParams,
+                 sensor_z: float = np.inf) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Find the bottom in one sonar ping (see the module docstring).
 
     :param points: (N, 3) odom frame, m.
+    :param sensor_z: height of the sensor, m: the bottom lies below it (what a beam going
+        up hits, such as the underside of something floating, is never floor).
     :return: (terrain mask (N,) bool, floor cell keys (K,) int64, floor heights (K,) m).
     """
     pts = np.asarray(points, float).reshape(-1, 3)
     none = (np.zeros(len(pts), dtype=bool), np.zeros(0, dtype=np.int64), np.zeros(0))
+    below = pts[:, 2] < sensor_z
+    if not below.all():
+        if not below.any():
+            return none
+        terrain, keys, heights = floor_points(pts[below], params)
+        out = np.zeros(len(pts), dtype=bool)
+        out[below] = terrain
+        return out, keys, heights
     if len(pts) == 0:
         return none
     c = params.floor_cell

@@ -19,6 +19,10 @@ Geoms, by group (rays and contacts tell them apart by it):
   polygon, but its ray test walks every cell under a ray: a sonar ping over a 0.1 m field
   took 0.9 s.)
 * group 0, the fish: one ellipsoid (:class:`FishBody`) on a free joint.
+
+Terrain contacts start 2 mm early (``margin``), which keeps a body resting on the ground
+from losing and regaining its contact every few steps; obstacle contacts have no margin, so
+a contact is a touch.
 """
 
 from dataclasses import dataclass
@@ -113,7 +117,7 @@ def _box(name: str, centre, half, rot: np.ndarray, group: int) -> str:
     quat = _quat(rot)
     return (f'<geom name="{name}" type="box" group="{group}" pos="{_fmt(centre)}" '
             f'size="{_fmt(half)}" quat="{_fmt(quat)}" contype="2" conaffinity="1" '
-            'friction="0.001 0.00001 0.00001"/>')
+            'friction="0.001 0.00001 0.00001" margin="0.002"/>')
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -157,7 +161,7 @@ def terrain_geoms(world: World) -> List[str]:
     if world.water is None:
         return [f'<geom name="ground" type="plane" group="{GROUP_TERRAIN}" pos="0 0 0" '
                 f'size="{span:.3f} {span:.3f} 0.1" contype="2" conaffinity="1" '
-                'friction="0.001 0.00001 0.00001"/>']
+                'friction="0.001 0.00001 0.00001" margin="0.002"/>']
     w = world.water
     orient = convex_orientation(w.polygon)
     if orient == 0.0:
@@ -266,7 +270,7 @@ def world_to_mjcf(world: World, body: FishBody, timestep: float) -> str:
         f'<inertial pos="0 0 {-body.com_below_centre:.9g}" mass="{body.mass:.9g}" '
         f'diaginertia="{_fmt(inertia)}"/>',
         f'<geom name="fish" type="ellipsoid" group="{GROUP_FISH}" size="{_fmt([a, b, c])}" '
-        'mass="0" contype="1" conaffinity="6" condim="4" margin="0.002" '
+        'mass="0" contype="1" conaffinity="6" condim="4" '
         f'fluidshape="ellipsoid" fluidcoef="{_fmt(FLUID_COEFFICIENTS)}" '
         'friction="0.85 0.04 0.0001"/>',
         '</body>',

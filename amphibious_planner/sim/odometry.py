@@ -93,8 +93,9 @@ class DeadReckoning:
         body_true = truth.body_velocity
         self.linear = (1.0 + self.scale) * body_true + rng.normal(0.0, e.speed_noise, 3)
         noise = float(rng.normal(0.0, e.yaw_rate_noise))
-        self.yaw_rate = truth.yaw_rate + self.yaw_bias + noise
-        self.yaw = (self.yaw + self.yaw_rate * dt + math.pi) % (2.0 * math.pi) - math.pi
+        rate_before, self.yaw_rate = self.yaw_rate, truth.yaw_rate + self.yaw_bias + noise
+        mean_rate = 0.5 * (rate_before + self.yaw_rate)
+        self.yaw = (self.yaw + mean_rate * dt + math.pi) % (2.0 * math.pi) - math.pi
         # attitude: the odometry heading with the true roll and pitch (the IMU's gravity)
         tilt = yaw_matrix(-truth.yaw) @ truth.rotation
         self.rotation = yaw_matrix(self.yaw) @ tilt

@@ -103,8 +103,9 @@ class RobotRig:
         for frame, pts in ((self.lidar.mount.frame, scan),
                            (self.sonar.mount.frame, self.sonar.ping(truth))):
             if len(pts):
-                odom, _ = self.frames.to_odom(frame, pts, o.position, o.rotation)
-                parts.append(planner.terrain_filter(odom, o.position, o.rotation, medium, t))
+                odom, origin = self.frames.to_odom(frame, pts, o.position, o.rotation)
+                parts.append(planner.terrain_filter(odom, origin, o.position, o.rotation,
+                                                    medium, t))
         return np.concatenate(parts) if parts else np.zeros((0, 3))
 
     def advance(self, command: np.ndarray, dt: float) -> Truth:

@@ -1,0 +1,166 @@
+"""Terrain in raw sensor data, sensor frames, the floor under rollouts, remembered obstacles."""
+
+import math
+
+from amphibious_planner.core.config import medium_limits, planner_config
+from amphibious_planner.core.dynamic_window import follow_floor, RobotState
+from amphibious_planner.core.frames import (parse_sensor_transforms, quaternion_matrix,
+                                            rpy_matrix)
+from amphibious_planner.core.hybrid import HybridPlanner
+from amphibious_planner.core.sensor_points import robot_state, scan_points, SensorFrames
+from amphibious_planner.core.terrain import (floor_points, FloorMap, ground_mask,
+                                             TerrainParams)
+from amphibious_planner.sim.perception import sample_sphere
+import numpy as np
+import pytest
+
+TP = TerrainParams()
+
+
+def test_rpy_and_quaternions_agree_and_huge_quaternions_normalise():
+    r = rpy_matrix(0.1, -0.2, 0.7)
+    np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
+    half = 0.35
+    q = quaternion_matrix(0.0, 0.0, math.sin(half), math.cos(half))
+    np.testing.assert_allclose(q, rpy_matrix(0.0, 0.0, 0.7), atol=1e-12)
+    big = quaternion_matrix(0.0, 0.0, 1e300, 1e300)        # its norm overflows a float
+    np.testing.assert_allclose(big, rpy_matrix(0.0, 0.0, math.pi / 2), atol=1e-12)
+    for bad in ((0, 0, 0, 0), (0, 0, math.nan, 1), (1e-9, 0, 0, 0)):
+        with pytest.raises(ValueError):
+            quaternion_matrix(*bad)
+
+
+def test_sensor_transforms_parse_and_reject_with_the_entry_named():
+    mounts = parse_sensor_transforms(['lidar_link 0.1 0 0.2 0 0 3.14159265',
+                                      'sonar_link 0.3 0 0 0 0.2 0'])
+    np.testing.assert_allclose(mounts['lidar_link'].apply([[1.0, 0.0, 0.0]]),
+                               [[-0.9, 0.0, 0.2]], atol=1e-6)
+    for bad, why in (('lidar_link 1 2 3', '7 fields'), ('x 1 2 3 a 0 0', 'numbers'),
+                     ('x 1 2 nan 0 0 0', 'finite'), ('x 1000 0 0 0 0 0', '100 m')):
+        with pytest.raises(ValueError, match=why) as e:
+            parse_sensor_transforms([bad])
+        assert 'sensor_transforms[0]' in str(e.value)
+    with pytest.raises(ValueError, match='twice'):
+        parse_sensor_transforms(['a 0 0 0 0 0 0', 'a 1 0 0 0 0 0'])
+
+
+def test_sensor_frames_chain_mount_and_odometry_pose():
+    frames = SensorFrames('odom', 'base_link', parse_sensor_transforms(
+        ['lidar_link 0.5 0 0 0 0 1.5707963267948966']))
+    pos, rot = np.array([1.0, 2.0, 0.0]), rpy_matrix(0.0, 0.0, math.pi)
+    pts, origin = frames.to_odom('lidar_link', [[1.0, 0.0, 0.0]], pos, rot)
+    np.testing.assert_allclose(pts, [[0.5, 1.0, 0.0]], atol=1e-9)    # ahead-left, turned
+    np.testing.assert_allclose(origin, [0.5, 2.0, 0.0], atol=1e-9)
+    assert frames.to_odom('odom', [[1.0, 0.0, 0.0]], None, None)[1] is None
+    with pytest.raises(KeyError):
+        frames.to_odom('camera', [[1.0, 0.0, 0.0]], pos, rot)
+    with pytest.raises(ValueError, match='before any odometry'):
+        frames.to_odom('base_link', [[1.0, 0.0, 0.0]], None, None)
+
+
+def test_scans_with_unusable_angles_are_rejected():
+    assert len(scan_points([1.0, 2.0, math.inf], -0.1, 0.1, 0.1, 10.0)) == 2
+    for angle_min, inc in ((0.0, 1e308), (0.0, math.nan), (0.0, 0.0), (1e300, 0.01)):
+        with pytest.raises(ValueError):
+            scan_points([1.0, 2.0], angle_min, inc, 0.1, 10.0)
+
+
+def test_heave_of_a_pitched_body_is_its_vertical_speed():
+    rot = rpy_matrix(0.0, -0.3, 0.0)            # nose up 0.3 rad
+    s = robot_state(np.zeros(3), rot, np.array([0.2, 0.0, 0.0]), 0.0)
+    assert s.vz == pytest.approx(0.2 * math.sin(0.3)) and s.v == 0.2
+
+
+def test_the_ground_under_a_robot_on_a_slope_is_not_an_obstacle():
+    # robot on a 26.6 deg slope (rise 0.5) facing down it, base_link 0.064 above the ground
+    pitch = math.atan(0.5)
+    rot = rpy_matrix(0.0, pitch, 0.0)
+    contact = np.zeros(3)
+    base = contact + TP.base_height * rot[:, 2]
+    xs = np.linspace(0.3, 3.0, 30)
+    slope = np.stack([xs, np.zeros_like(xs), -0.5 * xs], axis=1)
+    post = np.stack([np.full(5, 2.0), np.zeros(5), np.linspace(-0.8, -0.6, 5)], axis=1)
+    mask = ground_mask(np.vstack([slope, post]), base, rot, TP)
+    assert mask[:30].all() and not mask[30:].any()
+
+
+def bottom_with_obstacles(rng):
+    xy = rng.uniform([0.5, -3.0], [7.0, 3.0], (1500, 2))
+    bottom = np.column_stack([xy, -3.0 + 0.3 * xy[:, 0] / 7.0 + rng.normal(0, 0.02, 1500)])
+    sphere = sample_sphere(np.array([4.0, 0.0, -1.8]), 0.5, 0.05)
+    sphere = sphere[sphere[:, 0] < 4.0]          # the side the sonar sees
+    pillar = np.stack([np.full(60, 3.0), np.full(60, 1.5), np.linspace(-2.9, -1.0, 60)], axis=1)
+    return bottom, sphere, pillar
+
+
+def test_the_bottom_is_floor_and_obstacles_standing_on_it_are_not():
+    bottom, sphere, pillar = bottom_with_obstacles(np.random.default_rng(1))
+    terrain, keys, heights = floor_points(np.vstack([bottom, sphere, pillar]), TP, -1.0)
+    n_b, n_s = len(bottom), len(sphere)
+    assert terrain[:n_b].mean() > 0.97
+    assert not terrain[n_b:n_b + n_s].any()
+    assert terrain[n_b + n_s:].sum() <= 10          # at most the pillar's foot
+    assert len(keys) > 200 and np.all(heights < -2.6)
+
+
+@pytest.mark.parametrize('sensor_z', [-2.5, -1.5, -0.5])
+def test_a_floating_sphere_seen_from_below_beside_or_above_is_never_floor(sensor_z):
+    centre = np.array([3.0, 0.0, -1.5])
+    sphere = sample_sphere(centre, 0.5, 0.02)
+    sensor = np.array([0.0, 0.0, sensor_z])
+    facing = np.einsum('ij,ij->i', sphere - centre, sensor - sphere) > 0.0
+    terrain, keys, _ = floor_points(sphere[facing], TP, sensor_z)
+    assert not terrain.any() and len(keys) == 0
+
+
+def test_floor_map_remembers_then_forgets_and_rollouts_follow_the_floor():
+    bottom, _, _ = bottom_with_obstacles(np.random.default_rng(2))
+    _, keys, heights = floor_points(bottom, TP)
+    fm = FloorMap()
+    fm.update(keys, heights, 0.0, TP.floor_cell, 5.0)
+    grid = fm.local(np.array([3.0, 0.0, -2.9]), 3.0)
+    assert grid is not None
+    # a rollout diving straight down from just above the bottom stays on it
+    z0 = -2.75
+    pos = np.zeros((1, 30, 3))
+    pos[0, :, 0] = np.linspace(3.0, 4.5, 30)
+    pos[0, :, 2] = z0 - 0.1 * np.arange(1, 31) * 0.1
+    follow_floor(pos, grid, TP.base_height)
+    floor = grid.height_at(pos[0, :, 0], pos[0, :, 1])
+    assert np.all(pos[0, :, 2] >= floor + TP.base_height - 1e-9)
+    # where the floor is unknown nothing moves
+    far = np.zeros((1, 3, 3))
+    far[0, :, 0] = 50.0
+    far[0, :, 2] = -9.0
+    follow_floor(far, grid, TP.base_height)
+    assert np.all(far[0, :, 2] == -9.0)
+    fm.update(np.zeros(0, dtype=np.int64), np.zeros(0), 10.0, TP.floor_cell, 5.0)
+    assert len(fm) == 0
+
+
+def test_a_wall_that_left_the_field_of_view_still_stops_the_robot(params):
+    limits = medium_limits(params['dynamics'])['land']
+    # the goal lies behind the wall's end: rounding it, rollouts toward the goal cut the
+    # corner through the wall unless the window remembers it
+    wall = np.stack([np.full(60, 1.0), np.linspace(-1.5, 1.5, 60), np.zeros(60)], axis=1)
+    goal = np.array([2.0, 1.8, 0.0])
+
+    def closest_approach(remember: bool) -> float:
+        cfg = planner_config(dict(params['planner'], **{'dwa.remember_obstacles': remember}))
+        p = HybridPlanner(cfg)
+        p.set_goal(goal)
+        pos, yaw, v, w = np.zeros(3), 0.0, 0.0, 0.0
+        closest = np.inf
+        for k in range(400):
+            # the wall is seen in the first cycle only (then it is out of view, or shadowed)
+            cloud = wall if k == 0 else np.zeros((0, 3))
+            res = p.plan(RobotState(pos.copy(), yaw, v, w, 0.0), cloud, 'land', limits, 0.1 * k)
+            p.finish_cycle()
+            v, w = float(res.command[0]), float(res.command[1])
+            yaw += w * 0.1
+            pos = pos + 0.1 * v * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+            closest = min(closest, float(np.min(np.linalg.norm(wall[:, :2] - pos[:2], axis=1))))
+        return closest - cfg.robot_radius
+    # with the memory the window keeps its margin from the wall; without it drives into it
+    assert closest_approach(True) >= params['planner']['dwa.safety_margin'] - 0.01
+    assert closest_approach(False) < 0.0
