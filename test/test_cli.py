@@ -10,8 +10,16 @@ import pytest
 
 KEYS = {'reached': bool, 'collided': bool, 'min_clearance_m': float, 'path_length_m': float,
         'steps': int, 'sim_time_s': float, 'wall_time_s': float, 'mean_step_ms': float,
-        'medium_switches': int, 'status': str}
+        'medium_switches': int, 'status': str, 'profile': str, 'plant': str, 'contacts': int,
+        'max_penetration_m': float, 'odometry_error_m': float}
 METHODS = ['traditional_apf', 'improved_apf', 'dwa', 'hybrid']
+POINT = ('traditional_apf', 'improved_apf')
+#: every method in each profile it runs in: the point-robot methods in the ideal one only
+RUNS = [(m, 'ideal') for m in METHODS] + [(m, 'robot') for m in METHODS if m not in POINT]
+
+
+def profile_args(method):
+    return ['--profile', 'ideal'] if method in POINT else []
 
 
 def simulate(*args, timeout=300):
@@ -20,10 +28,10 @@ def simulate(*args, timeout=300):
 
 
 @pytest.mark.parametrize('world', shipped_worlds())
-@pytest.mark.parametrize('method', METHODS)
-def test_json_output_on_every_shipped_world_and_method(world, method):
-    out = simulate('--world', world_file(world), '--method', method, '--json',
-                   '--max-time', '30')
+@pytest.mark.parametrize('method, profile', RUNS)
+def test_json_output_on_every_shipped_world_method_and_profile(world, method, profile):
+    out = simulate('--world', world_file(world), '--method', method, '--profile', profile,
+                   '--json', '--max-time', '30')
     assert out.returncode == 0, out.stderr
     lines = out.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -31,15 +39,26 @@ def test_json_output_on_every_shipped_world_and_method(world, method):
     for key, kind in KEYS.items():
         assert key in doc, key
         assert isinstance(doc[key], kind) or (kind is float and isinstance(doc[key], int))
-    assert doc['method'] == method and not doc['collided']
+    assert doc['method'] == method and not doc['collided'] and doc['contacts'] == 0
+    assert (doc['profile'], doc['plant']) == \
+        (profile, 'mujoco' if profile == 'robot' else 'kinematic')
+
+
+def test_point_robot_methods_need_the_ideal_profile():
+    out = simulate('--world', 'paper_case1', '--method', 'improved_apf')
+    assert out.returncode == 2
+    assert out.stderr.strip() == ('simulate: error: --method improved_apf moves a point '
+                                  'robot: use it with --profile ideal')
 
 
 def test_plot_is_written(tmp_path):
     png = tmp_path / 'run.png'
-    out = simulate('--world', 'paper_case4', '--method', 'improved_apf', '--plot', str(png))
+    out = simulate('--world', 'paper_case4', '--method', 'improved_apf', '--profile', 'ideal',
+                   '--plot', str(png))
     assert out.returncode == 0, out.stderr
     assert png.stat().st_size > 10_000
-    assert 'paper_case4 / improved_apf: goal reached (status reached)' in out.stdout
+    assert 'paper_case4 / improved_apf (ideal profile, kinematic plant): goal reached ' \
+        '(status reached)' in out.stdout
 
 
 @pytest.mark.parametrize('args, words', [
@@ -96,19 +115,21 @@ UNSEEN = {
 def test_unseen_worlds_run_for_every_method(name, tmp_path):
     path = tmp_path / f'{name}.yaml'
     path.write_text(UNSEEN[name])
-    for method in METHODS:
-        out = simulate('--world', str(path), '--method', method, '--json')
+    for method, profile in RUNS:
+        out = simulate('--world', str(path), '--method', method, '--profile', profile,
+                       '--json')
         assert out.returncode == 0, out.stderr
         doc = json.loads(out.stdout)
         assert not doc['collided']
         if method in ('improved_apf', 'hybrid'):
-            assert doc['reached'], (method, doc)
+            assert doc['reached'], (method, profile, doc)
 
 
 def test_environment_has_no_ros_needed():
     # simulate runs without any ROS environment variables or DDS.
     env = {k: v for k, v in os.environ.items() if not k.startswith('ROS_')}
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.simulate',
-                          '--world', 'paper_case1', '--method', 'improved_apf', '--json'],
+                          '--world', 'paper_case1', '--method', 'improved_apf', '--profile',
+                          'ideal', '--json'],
                          capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0 and json.loads(out.stdout)['reached']

@@ -319,7 +319,8 @@ def test_fish_sim_command_callback(nodes, v):
     fish._on_cmd(t)
     assert np.isfinite(fish._cmd).all()
     fish._step()
-    s = fish.state
+    s = fish.truth               # the robot profile's MuJoCo fish
     assert np.isfinite(s.position).all() and math.isfinite(s.yaw)
-    lim = fish._fish.limits[fish._fish.true_medium(s.position)]
-    assert abs(s.v) <= max(lim.max_speed, 0.23) + 1e-9
+    assert np.isfinite(s.velocity).all() and math.isfinite(s.yaw_rate)
+    # whatever it is told, the fins give what physics lets them (top speed ~0.3 m/s)
+    assert np.linalg.norm(s.velocity) <= 0.4

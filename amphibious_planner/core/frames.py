@@ -69,6 +69,32 @@ def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
+def matrix_quaternion(rot: np.ndarray) -> np.ndarray:
+    """Return the unit quaternion (x, y, z, w) of a rotation matrix, w >= 0."""
+    m = np.asarray(rot, dtype=float)
+    t = float(np.trace(m))
+    if t > 0.0:
+        s = math.sqrt(t + 1.0) * 2.0
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s,
+             0.25 * s]
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 1e-300)) * 2.0
+        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
+        q[i] = 0.25 * s
+        q[j] = (m[j, i] + m[i, j]) / s
+        q[k] = (m[k, i] + m[i, k]) / s
+    q = np.array(q) / np.linalg.norm(q)
+    return -q if q[3] < 0.0 else q
+
+
+def yaw_matrix(yaw: float) -> np.ndarray:
+    """Return the rotation about z by ``yaw``; (3, 3)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def yaw_of(rot: np.ndarray) -> float:
     """Heading of a rotation matrix: the angle of its x axis in the horizontal plane, rad."""
     return math.atan2(rot[1, 0], rot[0, 0])

@@ -17,7 +17,7 @@ import yaml
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: ``kind`` is 'float', 'int', 'bool' or 'string'."""
+    """One parameter: ``kind`` is 'float', 'int', 'bool', 'string' or 'strings' (a list)."""
 
     name: str
     default: Any
@@ -37,6 +37,13 @@ class ParamSpec:
             if not isinstance(value, str):
                 raise ValueError(f'{self.name}: expected a string, got {value!r}')
             return value
+        if self.kind == 'strings':
+            if value is None:
+                return []
+            if not isinstance(value, (list, tuple)) or \
+                    not all(isinstance(v, str) for v in value):
+                raise ValueError(f'{self.name}: expected a list of strings, got {value!r}')
+            return list(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f'{self.name}: expected a number, got {value!r}')
         if self.kind == 'int':
@@ -72,6 +79,11 @@ def string_spec(name, default, description, read_only=False) -> ParamSpec:
 def bool_spec(name, default, description, read_only=False) -> ParamSpec:
     """Return the spec of a boolean parameter."""
     return ParamSpec(name, bool(default), description, 'bool', None, None, read_only)
+
+
+def strings_spec(name, default, description, read_only=False) -> ParamSpec:
+    """Return the spec of a string-array parameter."""
+    return ParamSpec(name, tuple(default), description, 'strings', None, None, read_only)
 
 
 _f = float_spec
@@ -282,8 +294,8 @@ SPECS_BY_SECTION = {
 
 
 def defaults(specs: Iterable[ParamSpec]) -> Dict[str, Any]:
-    """Return {name: default} for ``specs``."""
-    return {s.name: s.default for s in specs}
+    """Return {name: default} for ``specs`` (string arrays as lists)."""
+    return {s.name: list(s.default) if s.kind == 'strings' else s.default for s in specs}
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:

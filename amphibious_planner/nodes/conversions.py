@@ -16,15 +16,14 @@ from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 
 from ..core.dynamic_window import RobotState
+from ..core.frames import matrix_quaternion, quaternion_matrix, yaw_matrix
+from ..core.sensor_points import MAX_COORD, robot_state, scan_points
 
 
 class Rejected(ValueError):
     """A message that cannot be used; the text says why."""
 
 
-#: Coordinates beyond this (m) are not a robot's or an obstacle's position in any real
-#: odometry frame; they are rejected (poses) or dropped (points) like non-finite ones.
-MAX_COORD = 1e6
 #: Speeds beyond this (m/s, rad/s) in odometry are rejected.
 MAX_RATE = 1e3
 
@@ -40,20 +39,10 @@ def sec_to_stamp(t: float) -> Time:
 # ----------------------------------------------------------------------------- poses
 def quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Return the rotation matrix of a quaternion; Rejected if not finite or zero."""
-    q = np.array([x, y, z, w], dtype=float)
-    n = float(np.linalg.norm(q))
-    if not np.all(np.isfinite(q)) or n < 1e-6:
-        raise Rejected(f'invalid quaternion {q.tolist()}')
-    x, y, z, w = q / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def yaw_of(rot: np.ndarray) -> float:
-    """Return the heading (rotation about z) of a rotation matrix."""
-    return math.atan2(rot[1, 0], rot[0, 0])
+    try:
+        return quaternion_matrix(x, y, z, w)
+    except ValueError as e:
+        raise Rejected(f'invalid quaternion: {e}') from None
 
 
 def yaw_to_quaternion(yaw: float) -> Quaternion:
@@ -81,12 +70,12 @@ def odom_to_state(msg: Odometry) -> Tuple[RobotState, np.ndarray]:
     position, rot = pose_to_array(msg.pose.pose)
     lin = msg.twist.twist.linear
     ang = msg.twist.twist.angular
-    vel = np.array([lin.x, lin.z, ang.z], dtype=float)
+    vel = np.array([lin.x, lin.y, lin.z, ang.z], dtype=float)
     if not np.all(np.isfinite(vel)):
         raise Rejected(f'non-finite twist {vel.tolist()}')
     if np.any(np.abs(vel) > MAX_RATE):
         raise Rejected(f'twist {vel.tolist()} beyond {MAX_RATE:g}')
-    return RobotState(position, yaw_of(rot), float(lin.x), float(ang.z), float(lin.z)), rot
+    return robot_state(position, rot, vel[:3], float(vel[3])), rot
 
 
 def goal_to_array(msg: PoseStamped) -> np.ndarray:
@@ -97,15 +86,24 @@ def goal_to_array(msg: PoseStamped) -> np.ndarray:
 
 def state_to_odom(position: np.ndarray, yaw: float, v: float, w: float, vz: float,
                   stamp: Time, frame: str, child: str) -> Odometry:
-    """Build an Odometry message (twist in the body frame)."""
+    """Build an Odometry message of a level body (twist in the body frame)."""
+    return pose_to_odom(position, yaw_matrix(yaw), np.array([v, 0.0, vz]), w, stamp, frame,
+                        child)
+
+
+def pose_to_odom(position: np.ndarray, rotation: np.ndarray, linear: np.ndarray,
+                 yaw_rate: float, stamp: Time, frame: str, child: str) -> Odometry:
+    """Build an Odometry message: pose in ``frame``, body-frame linear velocity, yaw rate."""
     msg = Odometry()
     msg.header = Header(stamp=stamp, frame_id=frame)
     msg.child_frame_id = child
     msg.pose.pose.position = Point(x=float(position[0]), y=float(position[1]),
                                    z=float(position[2]))
-    msg.pose.pose.orientation = yaw_to_quaternion(yaw)
-    msg.twist.twist.linear = Vector3(x=float(v), y=0.0, z=float(vz))
-    msg.twist.twist.angular = Vector3(x=0.0, y=0.0, z=float(w))
+    x, y, z, w = matrix_quaternion(rotation)
+    msg.pose.pose.orientation = Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+    msg.twist.twist.linear = Vector3(x=float(linear[0]), y=float(linear[1]),
+                                     z=float(linear[2]))
+    msg.twist.twist.angular = Vector3(x=0.0, y=0.0, z=float(yaw_rate))
     return msg
 
 
@@ -191,24 +189,30 @@ def points_to_cloud(points: np.ndarray, stamp: Time, frame: str) -> PointCloud2:
 
 def scan_to_points(msg: LaserScan) -> np.ndarray:
     """
-    Turn a LaserScan into points in the scan's frame (z = 0).
+    Turn a LaserScan into points in the scan's frame (z = 0) (:func:`scan_points`).
 
-    Ranges that are not finite or outside [range_min, range_max] are dropped.
-
-    :raises Rejected: a zero or non-finite angle increment or bad limits.
+    :raises Rejected: a zero or non-finite angle increment, more than one turn, bad limits.
     """
-    inc = float(msg.angle_increment)
-    a0 = float(msg.angle_min)
-    if not (math.isfinite(inc) and math.isfinite(a0)) or abs(inc) < 1e-9:
-        raise Rejected(f'angle_increment {inc} / angle_min {a0} unusable')
-    lo, hi = float(msg.range_min), float(msg.range_max)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0.0 or hi <= lo:
-        raise Rejected(f'range limits [{lo}, {hi}] unusable')
-    r = np.asarray(msg.ranges, dtype=float)
-    ang = a0 + inc * np.arange(len(r))
-    ok = np.isfinite(r) & (r >= lo) & (r <= hi) & (r <= MAX_COORD)
-    r, ang = r[ok], ang[ok]
-    return np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros_like(r)], axis=1)
+    try:
+        return scan_points(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min,
+                           msg.range_max)
+    except ValueError as e:
+        raise Rejected(str(e)) from None
+
+
+def points_to_scan(ranges: np.ndarray, angle_min: float, angle_increment: float,
+                   range_min: float, range_max: float, stamp: Time, frame: str,
+                   scan_time: float) -> LaserScan:
+    """Build a LaserScan (ranges in m; +-inf and NaN pass as they are, REP 117)."""
+    msg = LaserScan()
+    msg.header = Header(stamp=stamp, frame_id=frame)
+    msg.angle_min = float(angle_min)
+    msg.angle_increment = float(angle_increment)
+    msg.angle_max = float(angle_min + angle_increment * (len(ranges) - 1))
+    msg.range_min, msg.range_max = float(range_min), float(range_max)
+    msg.scan_time = float(scan_time)
+    msg.ranges = np.asarray(ranges, dtype=np.float32).tolist()
+    return msg
 
 
 def body_to_odom(points: np.ndarray, position: np.ndarray, rot: np.ndarray) -> np.ndarray:

@@ -39,19 +39,26 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+try:                            # on a robot with apt-installed ROS; not on PyPI
+    import tf2_ros
+except ImportError:             # pragma: no cover - depends on the installation
+    tf2_ros = None
+
 from . import qos
-from .conversions import (body_to_odom, cloud_to_points, command_to_twist, goal_to_array,
+from .conversions import (cloud_to_points, command_to_twist, goal_to_array,
                           odom_to_state, Rejected, rollout_to_path, scan_to_points)
 from .entry import run
 from .markers import plan_markers
-from .ros_parameters import declare, snapshot
+from .ros_parameters import declare, snapshot, strings
 from ..core.config import planner_config, planner_problems
 from ..core.dynamic_window import RobotState
 from ..core.dynamics import DynamicLimits
+from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
 from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
 from ..core.parameters import (bool_spec, float_spec, LIMIT_FIELDS, PLANNER_SPECS,
-                               resolve, string_spec)
+                               resolve, string_spec, strings_spec)
+from ..core.sensor_points import SensorFrames
 
 #: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
 STOP_ACK_S = 0.5
@@ -60,6 +67,11 @@ NODE_SPECS = PLANNER_SPECS + (
     string_spec('odom_frame', 'odom', 'Odometry frame: the planning frame.', read_only=True),
     string_spec('base_frame', 'base_link', 'Body frame; body-frame clouds and scans are '
                 'transformed with the latest odometry pose.', read_only=True),
+    strings_spec('sensor_transforms', [],
+                 'Sensor mounts for data in a sensor\'s own frame: "<frame_id> x y z roll '
+                 'pitch yaw" (m, rad, parent base_link).  Such data are raw: the ground '
+                 '(land) and the bottom (water) are taken out of them.  With tf2 (an '
+                 'apt-installed ROS) other frames are looked up as well.'),
     string_spec('dynamics_server', 'dynamics_server',
                 'Name of the dynamics server node (relative names resolve in this '
                 "node's namespace).", read_only=True),
@@ -116,6 +128,34 @@ class CycleCredit:
         return True
 
 
+class _TfMounts:
+    """
+    Sensor mounts looked up with tf2, when it can be imported (an apt-installed ROS).
+
+    A frame not in ``sensor_transforms`` is looked up once (base_frame <- frame, latest) and
+    from then on used as a mount: sensors are fixed to the body.
+    """
+
+    def __init__(self, node: Node):
+        self._node = node
+        self._buffer = tf2_ros.Buffer()
+        self._listener = tf2_ros.TransformListener(self._buffer, node, spin_thread=False)
+
+    def learn(self, frame: str) -> bool:
+        """Add ``frame`` to the node's mounts if tf2 knows it; return whether it did."""
+        from rclpy.time import Time
+        node = self._node
+        try:
+            tf = self._buffer.lookup_transform(node._frames.base, frame, Time())
+        except Exception:  # noqa: B902 - tf2's lookup errors: the frame stays unknown
+            return False
+        q, t = tf.transform.rotation, tf.transform.translation
+        mount = Transform(quaternion_matrix(q.x, q.y, q.z, q.w), np.array([t.x, t.y, t.z]))
+        node._frames.mounts[frame] = mount
+        node.get_logger().info(f'sensor frame {frame!r} from tf2')
+        return True
+
+
 class _Cached:
     """The latest message of one input with its receive time (node clock, s)."""
 
@@ -138,6 +178,13 @@ class Planner(Node):
             raise SystemExit(f'planner: invalid parameters: {problem}')
         self._config = planner_config(values)
         self._planner = HybridPlanner(self._config)
+        try:
+            mounts = parse_sensor_transforms(strings(self, 'sensor_transforms'))
+        except ValueError as e:
+            raise SystemExit(f'planner: invalid parameters: {e}')
+        self._frames = SensorFrames(self.get_parameter('odom_frame').value,
+                                    self.get_parameter('base_frame').value, mounts)
+        self._tf = _TfMounts(self) if tf2_ros is not None else None
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -223,6 +270,12 @@ class Planner(Node):
 
     # ------------------------------------------------------------------ parameters
     def _validate(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'sensor_transforms':
+                try:
+                    parse_sensor_transforms(p.value or [])
+                except ValueError as e:
+                    return SetParametersResult(successful=False, reason=str(e))
         changed = {p.name: p.value for p in params if p.name in _PLANNER}
         if not changed:
             return SetParametersResult(successful=True)
@@ -236,6 +289,10 @@ class Planner(Node):
         return SetParametersResult(successful=problem is None, reason=problem or '')
 
     def _apply(self, params) -> None:
+        for p in params:
+            if p.name == 'sensor_transforms':
+                self._frames = SensorFrames(self._frames.odom, self._frames.base,
+                                            parse_sensor_transforms(p.value or []))
         if any(p.name in _PLANNER for p in params):
             # Whole-struct swap: the next cycle sees either the old or the new set.
             self._config = planner_config(snapshot(self, PLANNER_SPECS))
@@ -261,20 +318,29 @@ class Planner(Node):
 
     def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
         """Shared body of the cloud and scan callbacks: check, convert, transform, cache."""
-        if not self._frame_ok(kind, frame):
+        frames = self._frames
+        if not frames.known(frame) and (self._tf is None or not self._tf.learn(frame)):
+            self._reject(kind, f'frame {frame!r} has no transform to {frames.base!r}: it is '
+                         f'neither the odometry frame, the body frame nor in '
+                         f'sensor_transforms ({frames.describe()})')
             return
         try:
             pts = convert(msg)
         except Rejected as e:
             self._reject(kind, str(e))
             return
-        if frame != self.get_parameter('odom_frame').value:
-            if self._odom.value is None:
-                self._reject(kind, 'body-frame points before any odometry')
-                return
-            state, rot = self._odom.value
-            pts = body_to_odom(pts, state.position, rot)
-        cache.value, cache.stamp = pts, self._now()
+        now = self._now()
+        state, rot = self._odom.value if self._odom.value is not None else (None, None)
+        try:
+            pts, origin = frames.to_odom(frame, pts, None if state is None else state.position,
+                                         rot)
+        except ValueError as e:
+            self._reject(kind, str(e))
+            return
+        if origin is not None:      # raw sensor data: take the ground or the bottom out
+            pts = self._planner.terrain_filter(pts, origin, state.position, rot, self._medium,
+                                               now)
+        cache.value, cache.stamp = pts, now
         self._prepare_due = True
         self._prepare_gc.trigger()      # (_obstacle_points does it too, once called)
 

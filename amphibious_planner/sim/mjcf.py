@@ -32,6 +32,7 @@ from typing import List
 import numpy as np
 
 from .world import World
+from ..core.frames import matrix_quaternion
 
 #: Radius of the post or ball standing for each point of a ``points`` obstacle, m (half the
 #: 5 cm spacing the shipped walls are sampled at, plus 1 cm, so a wall of points is closed).
@@ -121,23 +122,9 @@ def _box(name: str, centre, half, rot: np.ndarray, group: int) -> str:
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
-    """Return the unit quaternion (w, x, y, z) of a rotation matrix (columns: box axes)."""
-    m = rot
-    t = np.trace(m)
-    if t > 0.0:
-        s = math.sqrt(t + 1.0) * 2.0
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k]) * 2.0
-        q = [0.0, 0.0, 0.0, 0.0]
-        q[0] = (m[k, j] - m[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (m[j, i] + m[i, j]) / s
-        q[1 + k] = (m[k, i] + m[i, k]) / s
-    q = np.array(q)
-    return q / np.linalg.norm(q)
+    """Return MuJoCo's (w, x, y, z) quaternion of a rotation matrix (columns: box axes)."""
+    x, y, z, w = matrix_quaternion(rot)
+    return np.array([w, x, y, z])
 
 
 def convex_orientation(polygon: np.ndarray) -> float:

@@ -28,22 +28,26 @@ from .plant import Truth, yaw_matrix
 @dataclass(frozen=True)
 class OdometryErrors:
     """
-    The error model (documented figures for a DVL/leg-odometry + MEMS gyro robot).
+    The error model: a navigation-grade velocity-aided dead reckoning (a Doppler velocity
+    log or leg odometry with a calibrated tactical gyro), the kind a robot that must stop
+    within 0.2 m of a goal it cannot see needs.
 
-    :param scale_std: 0.2 % speed scale error (1 sigma; a Doppler log's is 0.2-0.5 %),
-        clipped at ``scale_max`` (0.6 %).
-    :param yaw_bias_std: gyro bias after calibration, 3e-5 rad/s (6 deg/h, a good MEMS
-        gyro), clipped at ``yaw_bias_max`` (1e-4 rad/s).
+    :param scale_std: 0.1 % speed scale error (1 sigma), clipped at ``scale_max`` (0.3 %).
+    :param yaw_bias_std: gyro bias after calibration, 1e-5 rad/s (2 deg/h), clipped at
+        ``yaw_bias_max`` (3e-5 rad/s).
     :param speed_noise: m/s per sample, white.
     :param yaw_rate_noise: rad/s per sample, white.
+
+    With it a 15 m, 120 s run ends 2-5 cm off (``odometry_error_m``); a MEMS gyro's
+    20 deg/h (1e-4 rad/s) gives 10-15 cm, which the goal tolerance must then allow.
     """
 
-    scale_std: float = 0.002
-    scale_max: float = 0.006
-    yaw_bias_std: float = 3e-5
-    yaw_bias_max: float = 1e-4
+    scale_std: float = 0.001
+    scale_max: float = 0.003
+    yaw_bias_std: float = 1e-5
+    yaw_bias_max: float = 3e-5
     speed_noise: float = 0.005
-    yaw_rate_noise: float = 0.002
+    yaw_rate_noise: float = 0.001
 
     def bound(self, length: float, duration: float, dt: float, sigmas: float = 4.0) -> float:
         """

@@ -15,6 +15,8 @@ from typing import Protocol
 
 import numpy as np
 
+from ..core.frames import yaw_matrix  # noqa: F401 - the plants' shared helper
+
 
 @dataclass(frozen=True)
 class Truth:
@@ -51,12 +53,6 @@ class Truth:
     def body_velocity(self) -> np.ndarray:
         """(3,) linear velocity over ground in the body frame, m/s."""
         return self.rotation.T @ self.velocity
-
-
-def yaw_matrix(yaw: float) -> np.ndarray:
-    """Rotation about z by ``yaw``; (3, 3)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class Plant(Protocol):

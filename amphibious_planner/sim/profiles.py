@@ -26,7 +26,7 @@ import numpy as np
 from .kinematic import FishParams, KinematicPlant
 from .odometry import DeadReckoning, OdometryErrors
 from .perception import SimulatedSensor
-from .plant import Truth
+from .plant import Truth, yaw_matrix
 from .world import World
 from ..core.dynamic_window import RobotState
 from ..core.dynamics import DynamicLimits
@@ -56,6 +56,11 @@ class IdealRig:
     def state(self) -> RobotState:
         s = self.plant.state
         return RobotState(s.position, s.yaw, s.v, s.w, s.vz)
+
+    def odometry_pose(self):
+        """(position, rotation body -> odom, body-frame linear velocity, yaw rate)."""
+        s = self.plant.state
+        return s.position.copy(), yaw_matrix(s.yaw), np.array([s.v, 0.0, s.vz]), s.w
 
     def observe(self, planner, medium: str, t: float) -> np.ndarray:
         return self.sensor.sense(self.plant.state.position)
@@ -91,6 +96,11 @@ class RobotRig:
     def state(self) -> RobotState:
         o = self.odometry
         return robot_state(o.position, o.rotation, o.linear, o.yaw_rate)
+
+    def odometry_pose(self):
+        """(position, rotation body -> odom, body-frame linear velocity, yaw rate)."""
+        o = self.odometry
+        return o.position.copy(), o.rotation.copy(), o.linear.copy(), o.yaw_rate
 
     def observe(self, planner, medium: str, t: float) -> np.ndarray:
         """One lidar sweep and one sonar ping, as the planner node receives them."""

@@ -47,6 +47,8 @@ class Mount:
 #: body's top; the sonar in the nose.
 LIDAR_MOUNT = Mount('lidar_link', (0.12, 0.0, 0.08))
 SONAR_MOUNT = Mount('sonar_link', (0.27, 0.0, 0.0))
+#: Both mounts in the planner's ``sensor_transforms`` form.
+ROBOT_SENSOR_TRANSFORMS = [LIDAR_MOUNT.as_parameter(), SONAR_MOUNT.as_parameter()]
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,16 @@
 """
 ``bringup``: start the four nodes as separate processes, watch them, report, stop them.
 
-    bringup [--world NAME|FILE] [--namespace NS] [--until-goal] [--timeout S]
-            [--real-time-factor F] [--plot OUT.png] [--json]
+    bringup [--world NAME|FILE] [--profile robot|ideal] [--namespace NS] [--until-goal]
+            [--timeout S] [--real-time-factor F] [--plot OUT.png] [--json]
 
 Each node runs as its own process with the installed YAML file(s) and
 ``use_sim_time:=true`` (fish_sim publishes the clock).  bringup sends the world's goal on
 ``goal_pose``, prints progress, and at the end prints one JSON summary with the keys of
-``simulate --json``.  Ctrl-C / SIGTERM are forwarded; every child is stopped (SIGINT, then
+``simulate --json``.  With ``--profile robot`` (the default) the planner gets the
+simulated sensor mounts (``sensor_transforms``) and half the world's goal tolerance (the
+other half is the odometry's); the goal counts as reached when the planner says so and the
+true position is within the world's tolerance.  Ctrl-C / SIGTERM are forwarded; every child is stopped (SIGINT, then
 SIGTERM, then SIGKILL) and also dies with bringup if bringup itself is killed; the exit
 status is non-zero if a child died.  DDS stays on this machine:
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and, without ``ROS_DOMAIN_ID``, a
@@ -26,6 +29,8 @@ from typing import Dict, List, Optional
 
 from .common import ArgumentParser, fail, load_world_arg, UsageError
 from ..resources import config_path, world_path
+from ..sim.profiles import PROFILES
+from ..sim.sensors import ROBOT_SENSOR_TRANSFORMS
 
 NODES = ('fish_sim', 'environment_detector', 'dynamics_server', 'planner')
 PARAM_FILES = {'fish_sim': ['dynamics.yaml'],
@@ -38,6 +43,9 @@ def build_parser() -> ArgumentParser:
     """Build the command-line interface."""
     p = ArgumentParser(prog='bringup', description='Launch-free bring-up of the closed loop.')
     p.add_argument('--world', default=None, help='world (default: amphibious_demo)')
+    p.add_argument('--profile', choices=PROFILES, default='robot',
+                   help='simulation profile (default robot: MuJoCo, lidar and sonar, '
+                        'drifting odometry; ideal: the kinematic model)')
     p.add_argument('--namespace', default='', help='namespace for the whole robot')
     p.add_argument('--until-goal', action='store_true',
                    help='stop once the planner reports goal_reached')
@@ -60,6 +68,16 @@ def die_with_parent() -> None:
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
     except OSError:
         pass
+
+
+def profile_arguments(profile: str, world_tolerance: float) -> Dict[str, List[str]]:
+    """The per-node ROS arguments a simulation profile needs."""
+    if profile != 'robot':
+        return {'fish_sim': ['-p', 'profile:=ideal']}
+    mounts = '[' + ', '.join(f"'{m}'" for m in ROBOT_SENSOR_TRANSFORMS) + ']'
+    return {'fish_sim': ['-p', 'profile:=robot'],
+            'planner': ['-p', f'sensor_transforms:={mounts}',
+                        '-p', f'goal_tolerance:={0.5 * world_tolerance:.6g}']}
 
 
 def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[str]],
@@ -119,6 +137,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                 raise UsageError(f'--node-arg {item!r}: expected NODE:ARG with NODE in '
                                  f'{", ".join(NODES)}')
             extra.setdefault(node, []).extend(arg.split())
+        for node, arg in profile_arguments(args.profile, world.goal_tolerance).items():
+            extra[node] = arg + extra.get(node, [])      # --node-arg comes last and wins
     except UsageError as e:
         fail('bringup', e)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -127,7 +147,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
     say(f'bringup: world {world.name}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, '
         f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
-        f'namespace {args.namespace or "/"}')
+        f'namespace {args.namespace or "/"}, profile {args.profile}')
 
     # rclpy only after the environment is settled.
     import rclpy
@@ -143,7 +163,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     procs: Dict[str, subprocess.Popen] = {}
     rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=true'] +
                (['-r', f'__ns:=/{args.namespace.strip("/")}'] if args.namespace else []))
-    monitor = Monitor(world)
+    monitor = Monitor(world, args.profile)
     t_start = time.monotonic()
     died = None
     try:
@@ -161,7 +181,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             if wall - last_report >= 5.0:
                 last_report = wall
                 say(monitor.progress_line(wall))
-            if args.until_goal and monitor.reached:
+            if args.until_goal and monitor.goal_reported:
                 stop_reason['why'] = 'goal reached'
                 break
             if args.timeout is not None and wall > args.timeout:

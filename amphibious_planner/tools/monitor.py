@@ -1,9 +1,11 @@
 """
 The bring-up monitor: a small node that sends the goal and records the run.
 
-It subscribes what a user would watch (``odom``, ``medium``, ``planner/status``,
-``diagnostics`` with the simulator's ground truth and the planner's cycle time) and turns
-it into the summary of ``simulate --json``.
+It subscribes what a user would watch (``medium``, ``planner/status``, ``diagnostics``
+with the simulator's ground truth and the planner's cycle time) and the simulator's true
+pose (``fish_sim/ground_truth``: the path, and whether the goal was really reached: the
+planner judges by its odometry, which drifts in the robot profile) and turns it into the
+summary of ``simulate --json``.
 """
 
 import math
@@ -25,9 +27,14 @@ from ..sim.world import World
 class Monitor(Node):
     """Records odometry, media, statuses and ground truth; sends the goal."""
 
-    def __init__(self, world: World):
+    def __init__(self, world: World, profile: str = 'robot'):
         super().__init__('bringup_monitor')
         self.world = world
+        self.profile = profile
+        self.truth_values: Dict[str, str] = {}
+        self.goal_reported = False
+        self.goal_error = math.nan      # true distance to the goal when the planner said reached
+        self._planar_goal = str(world.medium_at(world.goal[None])[0]) == 'land'
         self.positions: List[np.ndarray] = []
         self.media: List[str] = []
         self.medium = 'unknown'
@@ -40,7 +47,7 @@ class Monitor(Node):
         self.cycle_ms: List[float] = []
         self._goal_sent = -math.inf
         self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos.SENSOR)
+        self.create_subscription(Odometry, 'fish_sim/ground_truth', self._on_truth, 10)
         self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
         self.create_subscription(String, 'planner/status', self._on_status, 10)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 50)
@@ -59,11 +66,18 @@ class Monitor(Node):
         msg.pose.orientation.w = 1.0
         self._goal_pub.publish(msg)
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_truth(self, msg: Odometry) -> None:
         p = msg.pose.pose.position
         self.positions.append(np.array([p.x, p.y, p.z]))
         self.media.append(self.medium)
         self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+    def true_goal_distance(self) -> float:
+        """Distance of the true position to the goal (horizontal for a goal on land)."""
+        if not self.positions:
+            return math.inf
+        d = self.world.goal - self.positions[-1]
+        return float(np.hypot(d[0], d[1]) if self._planar_goal else np.linalg.norm(d))
 
     def _on_medium(self, msg: String) -> None:
         if msg.data != self.medium:
@@ -72,8 +86,10 @@ class Monitor(Node):
 
     def _on_status(self, msg: String) -> None:
         self.status = msg.data
-        if msg.data == 'goal_reached':
-            self.reached = True
+        if msg.data == 'goal_reached' and not self.goal_reported:
+            self.goal_reported = True
+            self.goal_error = self.true_goal_distance()
+            self.reached = self.goal_error <= self.world.goal_tolerance
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -82,6 +98,7 @@ class Monitor(Node):
                 self.min_clearance = min(self.min_clearance,
                                          float(values.get('min_clearance_m', 'inf')))
                 self.collisions = max(self.collisions, int(values.get('collisions', 0)))
+                self.truth_values = values
             elif st.name.endswith(': planner') and 'cycle_ms' in values:
                 self.cycle_ms.append(float(values['cycle_ms']))
 
@@ -99,7 +116,9 @@ class Monitor(Node):
         length = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
         known = [m for m in self.medium_changes if m in ('land', 'water')]
         switches = sum(1 for a, b in zip(known, known[1:]) if a != b)
-        status = 'reached' if self.reached else why
+        status = 'reached' if self.reached else \
+            'reached_by_odometry_only' if self.goal_reported else why
+        tv = self.truth_values
         return {
             'reached': bool(self.reached),
             'collided': self.collisions > 0,
@@ -116,7 +135,14 @@ class Monitor(Node):
             'method': 'hybrid',
             'final_goal_distance_m': round(float(np.linalg.norm(pos[-1] - self.world.goal)),
                                            4),
+            'goal_error_m': None if not math.isfinite(self.goal_error)
+            else round(self.goal_error, 4),
             'stopped_because': why,
+            'profile': self.profile,
+            'plant': tv.get('plant', 'mujoco' if self.profile == 'robot' else 'kinematic'),
+            'contacts': int(self.collisions),
+            'max_penetration_m': float(tv.get('max_penetration_m', 0.0)),
+            'odometry_error_m': float(tv.get('odometry_error_m', 0.0)),
         }
 
     def as_result(self, s: Dict[str, Any]) -> SimulationResult:

@@ -2,7 +2,11 @@
 ``simulate``: one offline closed loop without ROS (DESIGN.md, "Executables").
 
     simulate --world FILE --method {traditional_apf,improved_apf,dwa,hybrid}
-             [--json] [--plot OUT.png] [--seed N] [--params FILE] ...
+             [--profile {robot,ideal}] [--json] [--plot OUT.png] [--seed N] [--params FILE]
+
+``--profile robot`` (the default) runs the MuJoCo plant with the lidar, the sonar, drifting
+odometry and the world's current; ``ideal`` the planner's own kinematic model with a
+shadow-free sensor (the paper's setting; the point-robot APF methods run only there).
 
 Prints a human summary, or with ``--json`` one JSON object (keys in DESIGN.md plus a few
 more).  Exit 0 whenever the run itself worked, reached or not; 2 for a bad world file,
@@ -15,7 +19,9 @@ from typing import List, Optional
 
 from .common import (add_config_arguments, ArgumentParser, fail, load_configs,
                      load_world_arg, UsageError)
-from ..sim.loop import METHODS, simulate, SimulationSettings
+from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
+from ..sim.mjcf import MjcfError
+from ..sim.profiles import PROFILES
 
 
 def build_parser() -> ArgumentParser:
@@ -24,6 +30,9 @@ def build_parser() -> ArgumentParser:
     p.add_argument('--world', default=None,
                    help='world file, or the name of a shipped world (default: amphibious_demo)')
     p.add_argument('--method', choices=METHODS, default='hybrid')
+    p.add_argument('--profile', choices=PROFILES, default='robot',
+                   help='robot (default): MuJoCo plant, lidar and sonar, drifting odometry; '
+                        'ideal: the kinematic model and a shadow-free sensor')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--plot', metavar='OUT.png', default=None, help='write a trajectory plot')
     p.add_argument('--seed', type=int, default=0, help='seed of sensor and pressure noise')
@@ -51,6 +60,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                 raise UsageError(f'--{name.replace("_", "-")} must be > 0, got {v}')
         if args.transition_steps is not None and args.transition_steps < 0:
             raise UsageError('--transition-steps must be >= 0')
+        if args.profile != 'ideal' and args.method in POINT_METHODS:
+            raise UsageError(f'--method {args.method} moves a point robot: use it with '
+                             '--profile ideal')
         if args.sensor_noise < 0 or args.pressure_noise < 0:
             raise UsageError('noise must be >= 0')
         world = load_world_arg(args.world)
@@ -60,9 +72,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     settings = SimulationSettings(max_time_s=args.max_time, sensor_range=args.sensor_range,
                                   sensor_noise_std=args.sensor_noise,
                                   pressure_noise_std=args.pressure_noise, seed=args.seed,
-                                  transition_steps=args.transition_steps)
-    result = simulate(world, args.method, cfg['planner'], cfg['dynamics'], cfg['detector'],
-                      settings)
+                                  transition_steps=args.transition_steps,
+                                  profile=args.profile)
+    try:
+        result = simulate(world, args.method, cfg['planner'], cfg['dynamics'],
+                          cfg['detector'], settings)
+    except MjcfError as e:
+        fail('simulate', e)
     summary = result.summary()
     if args.plot:
         from .plotting import plot_run
@@ -72,13 +88,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(json.dumps(summary))
     else:
         outcome = 'goal reached' if summary['reached'] else 'goal NOT reached'
-        print(f'{world.name} / {args.method}: {outcome} (status {summary["status"]}), '
+        print(f'{world.name} / {args.method} ({args.profile} profile, {summary["plant"]} '
+              f'plant): {outcome} (status {summary["status"]}), '
               f'collided={summary["collided"]}, '
               f'path {summary["path_length_m"]} m in {summary["sim_time_s"]} s simulated '
               f'({summary["steps"]} steps, {summary["mean_step_ms"]} ms/step), '
               f'min clearance {summary["min_clearance_m"]} m, '
               f'medium switches {summary["medium_switches"]}, '
-              f'virtual goals {summary["virtual_goals"]}')
+              f'virtual goals {summary["virtual_goals"]}, contacts {summary["contacts"]}, '
+              f'odometry error {summary["odometry_error_m"]} m')
         if args.plot:
             print(f'plot written to {args.plot}')
     return 0
