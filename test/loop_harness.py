@@ -9,7 +9,9 @@ planner status, diagnostics and the simulator's ground truth.
 import time
 
 from amphibious_planner.nodes import qos
-from amphibious_planner.resources import config_path
+from amphibious_planner.resources import config_path, world_path
+from amphibious_planner.sim.world import load_world
+from amphibious_planner.tools.bringup import profile_arguments
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
@@ -85,9 +87,11 @@ class Recorder:
         self.limits.append((self.now(), dict(self.active)))
 
 
-def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=(), rtf=RTF):
+def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=(), rtf=RTF,
+               profile='robot'):
     procs = Processes(env)
     remap = ['-r', f'__ns:=/{ns}'] if ns else []
+    extra = profile_arguments(profile, load_world(world_path(world)).goal_tolerance)
     files = {'fish_sim': ['dynamics.yaml'], 'environment_detector':
              ['environment_detector.yaml'], 'dynamics_server': ['dynamics.yaml'],
              'planner': ['planner.yaml']}
@@ -100,6 +104,7 @@ def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=(), rtf=
                      *fish_args]
         else:
             argv += ['-p', 'use_sim_time:=true']
+        argv += extra.get(name, [])
         procs.start(name, argv, str(tmp_path))
     return procs
 
@@ -128,8 +133,8 @@ def loop_context(tmp_path):
     ros = InProcess(domain)
     started = []
 
-    def start(ns='', fish_args=(), rtf=RTF):
-        procs = start_loop(tmp_path, env, ns, fish_args=fish_args, rtf=rtf)
+    def start(ns='', fish_args=(), rtf=RTF, profile='robot'):
+        procs = start_loop(tmp_path, env, ns, fish_args=fish_args, rtf=rtf, profile=profile)
         started.append(procs)
         return procs
     yield ros, start

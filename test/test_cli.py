@@ -85,6 +85,24 @@ def test_broken_world_file_exits_2_naming_the_key(tmp_path):
                                   'key (allowed: center, radius, type)')
 
 
+@pytest.mark.parametrize('water, words', [
+    ('{polygon: [[5, -5], [20, -5], [20, 5], [5, 5]], current: [0.05, .nan, 0]}',
+     'water.current[1]: expected a finite number'),
+    ('{polygon: [[5, -5], [20, -5], [20, 5], [5, 5]], current: [0.05, 0]}',
+     'water.current: expected a list of 3 numbers'),
+    ('{polygon: [[3, -5], [10, -5], [6, 0], [10, 5], [3, 5]]}',
+     'the MuJoCo plant needs a convex shoreline'),
+])
+def test_worlds_the_robot_profile_cannot_use_exit_2_with_one_line(tmp_path, water, words):
+    bad = tmp_path / 'pool.yaml'
+    bad.write_text('start: {position: [0, 0, 0]}\ngoal: {position: [4.5, 0, -0.5]}\n'
+                   f'water: {water}\n')
+    out = simulate('--world', str(bad), '--json')
+    assert out.returncode == 2, out.stdout
+    err = out.stderr.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and 'pool.yaml' in err[0], out.stderr
+
+
 def test_out_of_range_parameter_file_exits_2(tmp_path):
     bad = tmp_path / 'planner.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    apf:\n      k_att: -3.0\n')

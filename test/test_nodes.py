@@ -173,6 +173,17 @@ def test_planner_parameter_validation(ros):
     assert not r.successful                                      # read only
     d = node.describe_parameter('apf.d0')
     assert 'Goal influence range' in d.description
+    # sensor mounts: six finite numbers after the frame, or the set is refused with why
+    mount = Parameter('sensor_transforms', Parameter.Type.STRING_ARRAY, ['sonar 0 0 0 0 0'])
+    r = node.set_parameters([mount])[0]
+    assert not r.successful and '7 fields' in r.reason
+    mount = Parameter('sensor_transforms', Parameter.Type.STRING_ARRAY,
+                      ['sonar 0.3 0 0 0 nan 0'])
+    assert 'finite' in node.set_parameters([mount])[0].reason
+    assert not node._frames.known('sonar')
+    mount = Parameter('sensor_transforms', Parameter.Type.STRING_ARRAY,
+                      ['sonar 0.3 0 0 0 0.1 0'])
+    assert node.set_parameters([mount])[0].successful and node._frames.known('sonar')
 
 
 def test_detector_rejects_inverted_band(ros):
@@ -299,6 +310,8 @@ def ros_node_wall(ros, name):
 @pytest.mark.parametrize('name,value,words', [
     ('planner', 'dwa.horizon_s:=-3.0', 'out of range'),
     ('planner', 'dwa.horizon_s:=abc', 'expecting type'),
+    ('planner', "sensor_transforms:=['lidar_link 0 0 inf 0 0 0']", 'must be finite'),
+    ('fish_sim', 'profile:=realistic', "profile 'realistic' is not one of"),
     ('dynamics_server', 'land.max_speed:=-1.0', 'out of range'),
 ])
 def test_bad_command_line_parameter_is_one_line_not_a_traceback(name, value, words):
@@ -308,3 +321,46 @@ def test_bad_command_line_parameter_is_one_line_not_a_traceback(name, value, wor
     assert out.returncode != 0
     assert 'Traceback' not in out.stderr, out.stderr
     assert words in out.stderr and out.stderr.startswith(f'{name}: '), out.stderr
+
+
+@pytest.mark.parametrize('mount_yaw, blocked', [(math.pi, True), (0.0, False)])
+def test_scan_in_a_mounted_sensor_frame_is_placed_by_its_transform(ros, mount_yaw, blocked):
+    # a lidar mounted backwards (yaw pi) sees, in its own frame, behind it what lies ahead
+    # of the robot: the planner must hold; mounted forwards the same scan is behind it
+    ros.add(DynamicsServer(context=ros.context))
+    plan = ros.add(Planner(context=ros.context, parameter_overrides=[Parameter(
+        'sensor_transforms', Parameter.Type.STRING_ARRAY,
+        [f'lidar_link 0.1 0 0.1 0 0 {mount_yaw}'])]))
+    drv = ros.add(ros_node_wall(ros, 'driver'))
+    cmds = []
+    drv.create_subscription(Twist, 'cmd_vel', lambda m: cmds.append(m), qos.COMMAND)
+    odom = drv.create_publisher(type(state_to_odom(np.zeros(3), 0, 0, 0, 0, sec_to_stamp(0),
+                                                   'odom', 'base_link')), 'odom', qos.SENSOR)
+    scan_pub = drv.create_publisher(LaserScan, 'scan', qos.SENSOR)
+    drv.create_publisher(String, 'medium', qos.LATCHED).publish(String(data='land'))
+    goal = drv.create_publisher(PoseStamped, 'goal_pose', 10)
+    scan = LaserScan()
+    scan.header.frame_id = 'lidar_link'
+    scan.angle_min, scan.angle_increment = math.pi - 0.6, 1.2 / 39
+    scan.angle_max = math.pi + 0.6
+    scan.range_min, scan.range_max = 0.1, 10.0
+    scan.ranges = [0.6] * 40
+
+    def feed():
+        odom.publish(state_to_odom(np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom',
+                                   'base_link'))
+        scan_pub.publish(scan)
+        g = PoseStamped()
+        g.header.frame_id = 'odom'
+        g.pose.position.x = 5.0
+        g.pose.orientation.w = 1.0
+        goal.publish(g)
+    assert ros.spin_until(lambda: plan._status == 'tracking' and len(cmds) > 20,
+                          timeout=10.0, step=feed)
+    surge = max(c.linear.x for c in cmds[-10:])
+    assert (surge == 0.0) is blocked, surge
+    assert plan.rejected['scan'] == 0
+    # a frame with no transform: rejected and counted, not used
+    scan.header.frame_id = 'camera_link'
+    plan._on_scan(scan)
+    assert plan.rejected['scan'] == 1
