@@ -47,27 +47,49 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
                           '--json', '--out', str(tmp_path), '--families',
                           'goal_beside_obstacle,u_trap', '--per-family', '1', '--barn', '1',
-                          '--steps', '1500'], capture_output=True, text=True, timeout=600)
+                          '--steps', '1500', '--profile', 'both'],
+                         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
-    assert doc['runs'] == 3 * 4
-    keys = {'family', 'method', 'worlds', 'success_rate', 'collision_rate',
+    # three worlds: four methods in the ideal profile, the two with a plant in the robot one
+    assert doc['runs'] == 3 * (4 + 2) and doc['profiles'] == ['robot', 'ideal']
+    keys = {'family', 'method', 'profile', 'worlds', 'success_rate', 'collision_rate',
             'path_ratio_median', 'path_ratio_p90', 'time_to_goal_median_s',
-            'min_clearance_m', 'virtual_goals_mean'}
-    groups = {(s['family'], s['method']) for s in doc['summary']}
+            'min_clearance_m', 'contacts', 'max_penetration_m', 'odometry_error_p90_m',
+            'virtual_goals_mean'}
+    groups = {(s['family'], s['method'], s['profile']) for s in doc['summary']}
     for fam in ('goal_beside_obstacle', 'u_trap', 'barn', 'all_families'):
         for m in ('traditional_apf', 'improved_apf', 'dwa', 'hybrid'):
-            assert (fam, m) in groups
+            assert (fam, m, 'ideal') in groups
+        for m in ('dwa', 'hybrid'):
+            assert (fam, m, 'robot') in groups
     for s in doc['summary']:
         assert keys <= set(s) and 0.0 <= s['success_rate'] <= 1.0
+    assert set(doc['figures']) >= {'robot', 'ideal'}
     with open(tmp_path / 'quality_runs.csv') as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 12 and all(float(r['shortest_m']) > 0 for r in rows)
+    assert len(rows) == 18 and all(float(r['shortest_m']) > 0 for r in rows)
     for png in ('quality_success.png', 'quality_path_ratio.png'):
         assert (tmp_path / png).stat().st_size > 10_000
     bad = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
                           '--families', 'volcano'], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and 'unknown families' in bad.stderr
+
+
+def test_bench_plant_quick_json_shape():
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'plant',
+                          '--quick', '--json'], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert len(doc['plant']) >= 4
+    for r in doc['plant']:
+        assert r['real_time_factor'] > 0 and r['plant_only_factor'] >= r['real_time_factor']
+        assert r['geoms'] > 0
+    assert {r['sensor'] for r in doc['sensor_step']} == {'lidar', 'sonar'}
+    for r in doc['sensor_step']:
+        assert r['points_median'] > 0 and 0 < r['median_ms'] <= r['p99_ms']
+    assert set(doc['figures']) == {'slowest_real_time_factor', 'lidar_step_median_ms',
+                                   'sonar_step_median_ms'}
 
 
 def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):

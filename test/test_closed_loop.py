@@ -33,7 +33,7 @@ def test_demo_world_closed_loop(loop):
 
     media = [m for m in rec.media if m != 'unknown']
     assert media == ['land', 'water'], rec.media
-    assert rec.truth['collisions'] == '0' and float(rec.truth['min_clearance_m']) > 0.0
+    assert rec.truth['collisions'] == '0' and rec.truth['plant'] == 'mujoco'
     assert len(rec.cmds) > 500
     blend_cmds = 0
     for i, (t, cmd, lim, medium, status) in enumerate(rec.cmds):
@@ -109,7 +109,8 @@ def test_namespaced_bringup_reaches_goal(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads(out.stdout.strip().splitlines()[-1])
     assert summary['reached'] and not summary['collided']
-    assert summary['medium_switches'] == 1 and summary['min_clearance_m'] > 0.0
+    assert summary['medium_switches'] == 1 and summary['contacts'] == 0
+    assert summary['profile'] == 'robot' and summary['goal_error_m'] <= 0.2
     assert set(summary['exit_codes'].values()) == {0}
     # the nodes really were under /fish1 (rclpy names their loggers ns.node)
     for node in ('planner', 'fish_sim', 'environment_detector'):

@@ -1,9 +1,10 @@
 """
 Soak: 30 simulated minutes of the closed loop over DDS, goals back and forth across the shore.
 
-The four executables run at 8x real time on the demo world; the test sends the next goal
-each time the planner reports goal_reached.  Checked: no collision, every goal reached
-within its time budget (no stuck state), no process died or logged a traceback, and the
+The four executables run at 8x real time on the demo world, in the robot profile (MuJoCo,
+lidar and sonar, drifting odometry); the test sends the next goal each time the planner
+reports goal_reached.  Checked: no contact, every goal reached within its time budget (no
+stuck state), no process died or logged a traceback, and the
 resident memory of the planner and the simulator grows by less than the stated bound
 after the first five simulated minutes.  The figures are written to ``soak.json`` in the
 test's folder and printed.
@@ -18,7 +19,7 @@ SIM_MINUTES = 30.0
 RTF = 8.0
 GOALS = [(1.0, -1.0, 0.0), (10.0, -2.0, -1.0), (3.0, 3.0, 0.0), (14.0, 0.0, -2.0),
          (0.5, 1.5, 0.0), (12.0, 4.0, -1.5)]
-LEG_BUDGET_S = 300.0            # simulated seconds per goal (the longest leg takes ~150)
+LEG_BUDGET_S = 600.0            # simulated seconds per goal (the robot profile climbs out slowly)
 MEMORY_BOUND_MB = 25.0
 
 
@@ -77,7 +78,9 @@ def test_soak_thirty_simulated_minutes_across_the_shore(loop, tmp_path):
     figures['rss_growth_after_5_min_mb'] = growth
     (tmp_path / 'soak.json').write_text(json.dumps(figures, indent=1))
     print(json.dumps({k: v for k, v in figures.items() if k not in ('memory_mb', 'legs')}))
-    assert figures['collisions'] == 0 and figures['min_clearance_m'] > 0.0
+    # the robot profile: a collision is a MuJoCo contact of the fish's body; the planner's
+    # disc (robot_radius) is wider than the body, so its clearance is only reported
+    assert figures['collisions'] == 0
     assert len(legs) >= 10
     assert all(g < MEMORY_BOUND_MB for g in growth.values()), growth
     assert all(c is None for c in procs.alive().values())

@@ -95,7 +95,8 @@ def bottom_with_obstacles(rng):
 
 def test_the_bottom_is_floor_and_obstacles_standing_on_it_are_not():
     bottom, sphere, pillar = bottom_with_obstacles(np.random.default_rng(1))
-    terrain, keys, heights = floor_points(np.vstack([bottom, sphere, pillar]), TP, -1.0)
+    terrain, keys, heights = floor_points(np.vstack([bottom, sphere, pillar]), TP,
+                                          np.array([0.0, 0.0, -1.0]))
     n_b, n_s = len(bottom), len(sphere)
     assert terrain[:n_b].mean() > 0.97
     assert not terrain[n_b:n_b + n_s].any()
@@ -109,7 +110,7 @@ def test_a_floating_sphere_seen_from_below_beside_or_above_is_never_floor(sensor
     sphere = sample_sphere(centre, 0.5, 0.02)
     sensor = np.array([0.0, 0.0, sensor_z])
     facing = np.einsum('ij,ij->i', sphere - centre, sensor - sphere) > 0.0
-    terrain, keys, _ = floor_points(sphere[facing], TP, sensor_z)
+    terrain, keys, _ = floor_points(sphere[facing], TP, sensor)
     assert not terrain.any() and len(keys) == 0
 
 

@@ -266,6 +266,10 @@ def follow_floor(positions: np.ndarray, floor, offset: float) -> None:
     positions[:, :, 2] = z + lift
 
 
+#: Least forward speed the 3-D heading term credits a candidate with, m/s (see there).
+HEADING_SURGE_FLOOR = 0.05
+
+
 # ----------------------------------------------------------------------------- terms
 def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
                  target: np.ndarray, planar: bool, arrive_radius: float) -> np.ndarray:
@@ -286,11 +290,12 @@ def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
         to_t = to_t[:, :2]
         d = np.stack([cy, sy], axis=1)
     else:
-        v = commands[:, 0]
+        # a fish that barely surges (turning on the spot while it rises or sinks) heads
+        # where its nose points: the horizontal part takes at least HEADING_SURGE_FLOOR,
+        # or a turn on the spot with a trace of heave would score by the heave alone
+        v = np.maximum(commands[:, 0], HEADING_SURGE_FLOOR)
         vz = commands[:, 2]
-        moving = np.hypot(v, vz) > 1e-9
-        d = np.where(moving[:, None], np.stack([cy * v, sy * v, vz], axis=1),
-                     np.stack([cy, sy, np.zeros_like(cy)], axis=1))
+        d = np.stack([cy * v, sy * v, vz], axis=1)
     n_t = np.linalg.norm(to_t, axis=1)
     n_d = np.linalg.norm(d, axis=1)
     cos = np.einsum('ij,ij->i', d, to_t) / np.maximum(n_t * n_d, 1e-12)

@@ -42,7 +42,7 @@ from .navigation_field import (carrot, cell_keys, cell_means, GuideParams, Guide
                                NavigationField, ObstacleMemory)
 from .obstacles import ObstacleSet
 from .potentials import FieldForces
-from .terrain import floor_points, FloorMap, ground_mask, TerrainParams
+from .terrain import floor_points, FloorMap, ground_level, ground_mask, TerrainParams
 
 # Status words (also published on planner/status).
 NO_GOAL = 'no_goal'
@@ -180,12 +180,28 @@ class HybridPlanner:
         """
         tp = self.config.terrain
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        if medium not in ('land', 'water'):
+            return pts
+        # level ground a tilted scan grazes (a bump on land, the beach seen from the water)
+        level = ground_level(pts, float(sensor[2]), tp)
+        ground = np.abs(pts[:, 2] - level) <= tp.min_obstacle_height if level is not None \
+            else np.zeros(len(pts), dtype=bool)
         if medium == 'land':
-            return np.compress(~ground_mask(pts, position, rotation, tp), pts, axis=0)
+            ground |= ground_mask(pts, position, rotation, tp)
+            # a sonar still under water at the shore sees the bottom rise to the waterline
+            ground |= floor_points(pts, tp, sensor)[0]
+            return np.compress(~ground, pts, axis=0)
         if medium == 'water':
-            terrain, keys, heights = floor_points(pts, tp, float(sensor[2]))
+            terrain, keys, heights = floor_points(pts, tp, sensor)
             self.floor.update(keys, heights, t, tp.floor_cell, tp.floor_memory_s)
-            return np.compress(~terrain, pts, axis=0)
+            rest = np.compress(~(terrain | ground), pts, axis=0)
+            if len(rest):
+                # what the floor other pings saw explains (the waterline, an edge)
+                span = float(np.abs(rest[:, :2] - sensor[None, :2]).max()) + tp.floor_cell
+                grid = self.floor.local(sensor, span)
+                if grid is not None:
+                    rest = np.compress(~grid.lies_on(rest, tp), rest, axis=0)
+            return rest
         return pts
 
     def prepare_obstacles(self, cloud: np.ndarray, position: np.ndarray, medium: str,
@@ -269,7 +285,10 @@ class HybridPlanner:
         unseen = (seen[pos] != keys) if len(seen) else np.ones(len(keys), dtype=bool)
         pts = mem.points[near][unseen]
         if planar:
-            pts = np.hstack([pts, np.full((len(pts), 1), centre[2])])
+            return np.hstack([pts, np.full((len(pts), 1), centre[2])])
+        grid = self.floor.local(centre, radius) if len(pts) else None
+        if grid is not None:
+            pts = np.compress(~grid.lies_on(pts, self.config.terrain), pts, axis=0)
         return pts
 
     def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
@@ -486,10 +505,16 @@ class HybridPlanner:
         if g.memory_s <= 0.0:
             pts = cell_means(pts, cfg.voxel_size, centre, 2.0 * reach)[1]
         else:
-            pts = self.memory.update(pts, t, centre, cfg.voxel_size, g.memory_s, reach)
+            pts = self.memory.update(pts, t, centre, cfg.voxel_size, g.memory_s, reach,
+                                     height=float(q[2]), band=cfg.land_height_band)
         if planar:
             return pts
-        return np.compress(np.abs(pts[:, 2] - q[2]) <= g.water_slice, pts, axis=0)[:, :2]
+        pts = np.compress(np.abs(pts[:, 2] - q[2]) <= g.water_slice, pts, axis=0)
+        # what the floor seen since (from other sides, closer) shows to be the bottom
+        grid = self.floor.local(q, 2.0 * reach) if len(pts) else None
+        if grid is not None:
+            pts = np.compress(~grid.lies_on(pts, cfg.terrain), pts, axis=0)
+        return pts[:, :2]
 
     def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
                       planar: bool, replan: bool = False) -> Optional[GuidePath]:

@@ -148,18 +148,24 @@ class ObstacleMemory:
         self.version = getattr(self, 'version', 0) + 1      # changes with every update
 
     def update(self, points: np.ndarray, t: float, centre: np.ndarray, res: float,
-               memory_s: float, reach: float) -> np.ndarray:
+               memory_s: float, reach: float, height: Optional[float] = None,
+               band: float = 0.0) -> np.ndarray:
         """
         Add the points seen at ``t``; return the remembered points, (K, D).
 
-        Points are (N, 2) on land, (N, 3) under water (as ``centre``); a change of either
-        the dimension or ``res`` starts the memory afresh, as does a clock that went back.
+        Points are (N, 2) on land, (N, 3) under water (as ``centre``).  A change of ``res``
+        or a clock that went back starts the memory afresh.  A change of medium keeps what
+        was seen: from water to land the cells within ``band`` of ``height`` (the robot's)
+        flattened, from land to water the cells at ``height``; so a fish that climbs out
+        next to an obstacle it swam past still knows it while its lidar, pitched up on the
+        shore, does not see it yet.
         """
         dim = len(centre)
-        if self._res != res or self.points.shape[1] != dim or \
-                (len(self.stamps) and t < self.stamps.max()):
+        if self._res != res or (len(self.stamps) and t < self.stamps.max()):
             self.clear(dim)
             self._res = res
+        elif self.points.shape[1] != dim:
+            self._change_dimension(dim, height, band)
         new, means = cell_means(points, res, centre, 2.0 * reach)
         # stamps and points are updated in place: they are replaced below anyway
         keys, stamps, pts = self.keys, self.stamps, self.points
@@ -180,6 +186,24 @@ class ObstacleMemory:
         self.keys, self.stamps, self.points = keys[keep], stamps[keep], pts[keep]
         self.version += 1
         return self.points
+
+    def _change_dimension(self, dim: int, height: Optional[float], band: float) -> None:
+        """Carry the memory over to the other medium's dimension (see :meth:`update`)."""
+        pts, stamps = self.points, self.stamps
+        if height is None or not len(pts):
+            self.clear(dim)
+            return
+        if dim == 2:
+            keep = np.abs(pts[:, 2] - height) <= band
+            pts, stamps = pts[keep, :2], stamps[keep]
+        else:
+            pts = np.hstack([pts, np.full((len(pts), 1), float(height))])
+        keys = cell_keys(pts, self._res)
+        keys, first = np.unique(keys, return_index=True)
+        res = self._res
+        self.clear(dim)
+        self._res = res
+        self.keys, self.stamps, self.points = keys, stamps[first], pts[first]
 
     def __len__(self) -> int:
         return len(self.keys)

@@ -15,11 +15,12 @@ output of a perception stack).
   floor height is its lowest return; a column is gentle when its height differs from every
   seen neighbour's by at most ``floor_max_slope`` (plus the noise) over the distance; gentle
   columns joined into a patch of at least ``floor_min_area`` are the floor, and returns
-  within ``floor_band`` above its height are terrain.  Only returns below the sensor can
-  be floor (a beam that goes up hits the underside of something); the top or the front of
-  an obstacle, or a pillar's foot, is not large enough to be floor on its own (the whole
-  underside of a 0.5 m sphere spans 1 m^2 of columns, while the bottom a sonar sees in one
-  ping spans tens).
+  within ``floor_band`` above its height are terrain.  Only returns on a surface that
+  faces up toward the sensor can be floor (:func:`upward_facing`: the underside of
+  something floating faces down; a shore rising ahead faces up, toward the fish); the top
+  or the front of an obstacle, or a pillar's foot, is not large enough to be floor on its
+  own (the whole underside of a 0.5 m sphere spans 1 m^2 of columns, while the bottom a
+  sonar sees in one ping spans tens).
 * :class:`FloorMap` remembers the floor heights seen (``floor_memory_s``) so the dynamic
   window can keep every rollout above the bottom: a fish on the bottom follows it (the
   rollouts are lifted onto it, as the body is) and no rollout escapes downward through it.
@@ -31,6 +32,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 from scipy.ndimage import label
+from scipy.spatial import cKDTree
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -65,26 +67,55 @@ def ground_mask(points: np.ndarray, position: np.ndarray, rotation: np.ndarray,
     return height < params.min_obstacle_height
 
 
+def ground_level(points: np.ndarray, sensor_z: float, params: TerrainParams,
+                 share: float = 0.25, least: int = 40) -> Optional[float]:
+    """
+    Find a level ground a planar scan grazes: the height many returns share below it.
+
+    A lidar tilted down (the robot pitched on a bump, or floating at a waterline below the
+    beach it faces) sees the ground along a curve, all at the ground's height and below the
+    sensor, while every obstacle returns at the scan plane's height.  The densest 4 cm band
+    of returns lying ``min_obstacle_height`` or more below the sensor is that ground when it
+    holds at least ``share`` of the returns (and ``least`` of them); None otherwise.
+    """
+    z = np.asarray(points, float).reshape(-1, 3)[:, 2]
+    low = z[z < sensor_z - params.min_obstacle_height]
+    if len(low) < max(least, share * len(z)):
+        return None
+    bins = np.floor(low / 0.02).astype(np.int64)
+    lo = int(bins.min())
+    counts = np.bincount(bins - lo)
+    pair = counts[:-1] + counts[1:] if len(counts) > 1 else counts
+    best = int(np.argmax(pair))
+    if pair[best] < max(least, share * len(z)):
+        return None
+    band = (bins - lo == best) | (bins - lo == best + 1)
+    return float(np.median(low[band]))
+
+
 def floor_points(points: np.ndarray, params: TerrainParams,
-                 sensor_z: float = np.inf) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 sensor: Optional[np.ndarray] = None
+                 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Find the bottom in one sonar ping (see the module docstring).
 
     :param points: (N, 3) odom frame, m.
-    :param sensor_z: height of the sensor, m: the bottom lies below it (what a beam going
-        up hits, such as the underside of something floating, is never floor).
+    :param sensor: (3,) the sensor's position: a return can be floor only where the
+        surface faces up toward it (:func:`upward_facing`), so the underside of something
+        floating is never floor; None skips that test.
     :return: (terrain mask (N,) bool, floor cell keys (K,) int64, floor heights (K,) m).
     """
     pts = np.asarray(points, float).reshape(-1, 3)
     none = (np.zeros(len(pts), dtype=bool), np.zeros(0, dtype=np.int64), np.zeros(0))
-    below = pts[:, 2] < sensor_z
-    if not below.all():
-        if not below.any():
-            return none
-        terrain, keys, heights = floor_points(pts[below], params)
-        out = np.zeros(len(pts), dtype=bool)
-        out[below] = terrain
-        return out, keys, heights
+    if sensor is not None and len(pts):
+        up = upward_facing(pts, np.asarray(sensor, float), params)
+        if not up.all():
+            if not up.any():
+                return none
+            terrain, keys, heights = floor_points(pts[up], params)
+            out = np.zeros(len(pts), dtype=bool)
+            out[up] = terrain
+            return out, keys, heights
     if len(pts) == 0:
         return none
     c = params.floor_cell
@@ -95,25 +126,33 @@ def floor_points(points: np.ndarray, params: TerrainParams,
         return none                 # a ping spans kilometres: not a sonar's
     local = ij - lo
     flat = local[:, 0] * dims[1] + local[:, 1]
-    height = np.full(int(dims[0]) * int(dims[1]), np.inf)
-    np.minimum.at(height, flat, pts[:, 2])
-    height = height.reshape(dims)
+    size = int(dims[0]) * int(dims[1])
+    # each column's lowest return, with where it lies (partly seen columns: the slope
+    # between two columns' lowest returns is what their positions say, not the cell size)
+    order = np.lexsort((pts[:, 2], flat))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = flat[order][1:] != flat[order][:-1]
+    low = order[first]
+    xyz = np.full((size, 3), np.nan)
+    xyz[flat[low]] = pts[low]
+    height = xyz[:, 2].reshape(dims)
     seen = np.isfinite(height)
     # a column is gentle when no seen neighbour is steeper than the limit (+ noise)
-    pad = np.pad(height, 1, constant_values=np.nan)
+    grids = [np.pad(xyz[:, k].reshape(dims), 1, constant_values=np.nan) for k in range(3)]
     gentle = seen.copy()
     has_neighbour = np.zeros_like(seen)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di == 0 and dj == 0:
-                continue
-            nb = pad[1 + di:1 + di + dims[0], 1 + dj:1 + dj + dims[1]]
-            ok = np.isfinite(nb) & np.isfinite(height)
-            step = params.floor_max_slope * c * math.hypot(di, dj) + params.floor_noise
-            with np.errstate(invalid='ignore'):
-                steep = ok & (np.abs(height - nb) > step)
-            gentle &= ~steep
-            has_neighbour |= ok
+    with np.errstate(invalid='ignore'):
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if di == 0 and dj == 0:
+                    continue
+                nb = [g[1 + di:1 + di + dims[0], 1 + dj:1 + dj + dims[1]] for g in grids]
+                ok = np.isfinite(nb[2]) & seen
+                run = np.hypot(nb[0] - grids[0][1:-1, 1:-1], nb[1] - grids[1][1:-1, 1:-1])
+                steep = ok & (np.abs(height - nb[2]) >
+                              params.floor_max_slope * run + params.floor_noise)
+                gentle &= ~steep
+                has_neighbour |= ok
     gentle &= has_neighbour
     labels, n = label(gentle, structure=_EIGHT)
     if n == 0:
@@ -124,10 +163,78 @@ def floor_points(points: np.ndarray, params: TerrainParams,
     floor = big[labels]
     on_floor = floor.ravel()[flat]
     terrain = on_floor & (pts[:, 2] <= height.ravel()[flat] + params.floor_band)
+    # returns in the columns around the floor's edge (the last column before the surface,
+    # a gap) that lie on it (:func:`_on_neighbour_floor`)
+    terrain |= ~terrain & _on_neighbour_floor(np.where(floor, height, np.nan), flat,
+                                              pts[:, 2], c, params)
     fi, fj = np.nonzero(floor)
     keys = _keys(fi + lo[0], fj + lo[1])
     order = np.argsort(keys)
     return terrain, keys[order], height[fi, fj][order]
+
+
+def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams,
+                  neighbours: int = 24) -> np.ndarray:
+    """
+    Tell which returns lie on a surface facing up, toward the sensor: (N,) bool.
+
+    The surface normal at a return is the least-spread direction of its nearest returns
+    (within two floor cells), turned to face the sensor (a surface is seen from its front);
+    it faces up when its z component exceeds that of the steepest floor.  Where the
+    neighbours do not span a surface (too few, or all in a line: a lone row of beams far
+    out on the bottom) the normal is unknown and a return counts as up-facing when it lies
+    below the sensor.
+    """
+    pts = np.asarray(points, float).reshape(-1, 3)
+    below = pts[:, 2] < sensor[2]
+    if len(pts) < 4:
+        return below
+    k = min(neighbours, len(pts))
+    dist, idx = cKDTree(pts).query(pts, k=k, distance_upper_bound=2.0 * params.floor_cell)
+    valid = np.isfinite(dist)
+    count = valid.sum(axis=1)
+    idx = np.where(valid, idx, np.arange(len(pts))[:, None])
+    nb = pts[idx]                                               # (N, k, 3)
+    w = valid[:, :, None]
+    mean = (nb * w).sum(axis=1) / np.maximum(count, 1)[:, None]
+    d = (nb - mean[:, None, :]) * w
+    cov = np.einsum('nki,nkj->nij', d, d)
+    vals, vecs = np.linalg.eigh(cov)                            # ascending
+    normal = vecs[:, :, 0]
+    toward = sensor[None, :] - pts
+    normal = np.where((np.einsum('ij,ij->i', normal, toward) < 0.0)[:, None], -normal, normal)
+    planar = (count >= 5) & (vals[:, 1] > 4.0 * vals[:, 0]) & (vals[:, 1] > 0.05 * vals[:, 2])
+    steepest = 1.0 / math.sqrt(1.0 + params.floor_max_slope ** 2)
+    return np.where(planar, normal[:, 2] >= steepest - 0.15, below)
+
+
+def _on_neighbour_floor(floor: np.ndarray, flat: np.ndarray, z: np.ndarray, cell: float,
+                        params: TerrainParams) -> np.ndarray:
+    """
+    Tell which heights lie on the floor of their column or of its neighbours: (N,) bool.
+
+    ``floor`` is a grid of floor heights (NaN unknown), ``flat`` each point's flat index in
+    it.  With its own column's height: from one column's slope below it (noise) to
+    ``floor_band`` above.  Without, between the lowest neighbour's height less that slope
+    and the highest neighbour's plus ``floor_band`` and the slope over one column (on a
+    slope the column up-hill is higher).
+    """
+    n, m = floor.shape
+    step = params.floor_max_slope * cell * math.sqrt(2.0) + params.floor_noise
+    pad = np.pad(floor, 1, constant_values=np.nan)
+    with np.errstate(invalid='ignore'):
+        low = np.full((n, m), np.inf)
+        high = np.full((n, m), -np.inf)
+        for di in (0, 1, 2):
+            for dj in (0, 1, 2):
+                nb = pad[di:di + n, dj:dj + m]
+                low = np.where(nb < low, nb, low)
+                high = np.where(nb > high, nb, high)
+        own = floor.ravel()[flat]
+        lo, hi = low.ravel()[flat], high.ravel()[flat]
+        mine = np.isfinite(own) & (z >= own - step) & (z <= own + params.floor_band)
+        near = np.isfinite(lo) & (z >= lo - step) & (z <= hi + params.floor_band + step)
+    return np.where(np.isfinite(own), mine, near)
 
 
 def _keys(i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -211,4 +318,22 @@ class FloorGrid:
         inside = (i >= 0) & (i < n) & (j >= 0) & (j < m)
         out = np.full(np.shape(x), -np.inf)
         out[inside] = self.heights[i[inside], j[inside]]
+        return out
+
+    def lies_on(self, points: np.ndarray, params: TerrainParams) -> np.ndarray:
+        """
+        Tell which points lie on the known floor (:func:`_on_neighbour_floor`): (N,) bool.
+
+        So returns a ping alone could not place (the waterline, where a shore meets the
+        surface, seen from one side) are placed by what other pings saw.
+        """
+        h = np.where(np.isfinite(self.heights), self.heights, np.nan)
+        n, m = h.shape
+        pts = np.asarray(points, float).reshape(-1, 3)
+        i = np.floor(pts[:, 0] / self.cell).astype(np.int64) - self.i0
+        j = np.floor(pts[:, 1] / self.cell).astype(np.int64) - self.j0
+        inside = (i >= 0) & (i < n) & (j >= 0) & (j < m)
+        out = np.zeros(len(pts), dtype=bool)
+        out[inside] = _on_neighbour_floor(h, i[inside] * m + j[inside], pts[inside, 2],
+                                          self.cell, params)
         return out

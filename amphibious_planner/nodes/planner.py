@@ -560,6 +560,8 @@ class Planner(Node):
                 now - self._last_status_pub >= 1.0 or now < self._last_status_pub:
             if status != self._status and status in ('tracking', GOAL_REACHED):
                 self.get_logger().info(f'status: {status}')
+            elif status == UNREACHABLE and status != self._status:
+                self.get_logger().warning(f'status: {status} ({self._planner.unreachable})')
             elif status != self._status:
                 self.get_logger().warning(f'status: {status}')
             self._status_pub.publish(String(data=status))

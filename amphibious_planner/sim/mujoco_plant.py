@@ -79,7 +79,8 @@ class FinDrive:
     :param yaw_grip: N m per rad/s of slip in yaw.
     :param yaw_lever: m, lever of the fins' traction for the yaw couple.
 
-    Controller (PI per axis; gains are mass / response time):
+    Controller (PI per axis; gains are mass / response time; the net weight, known from the
+    attitude and the depth, is fed forward on surge and heave):
 
     :param response_s: s, closed-loop response time asked of surge and heave.
     :param yaw_response_s: s, the same for the yaw rate.
@@ -111,8 +112,9 @@ class _Loop:
     ki: float
     integral: float = 0.0
 
-    def output(self, error: float, lo: float, hi: float, dt: float) -> float:
-        raw = self.kp * error + self.ki * (self.integral + error * dt)
+    def output(self, error: float, lo: float, hi: float, dt: float,
+               feedforward: float = 0.0) -> float:
+        raw = feedforward + self.kp * error + self.ki * (self.integral + error * dt)
         out = min(max(raw, lo), hi)
         if out == raw or (raw > hi and error < 0.0) or (raw < lo and error > 0.0):
             self.integral += error * dt
@@ -304,7 +306,10 @@ class MujocoPlant:
         # surge: water thrust plus fin traction, which fades as the body nears wave speed
         push = s * dr.thrust + min(traction, max(0.0, dr.grip * (dr.wave_speed - v)))
         pull = s * dr.thrust + min(traction, max(0.0, dr.grip * (dr.wave_speed + v)))
-        surge = self._surge.output(cmd[0] - v, -pull, push, dt)
+        # the controller knows its attitude (IMU): it pays the net weight along its axis up
+        # front (on a slope, or what buoyancy leaves of it when diving), the PI the rest
+        heavy = (self.body.mass - s * self._buoyancy / GRAVITY) * GRAVITY
+        surge = self._surge.output(cmd[0] - v, -pull, push, dt, heavy * az)
         # the fins grip sideways on the ground with what the surge leaves of the cone
         lateral = 0.0
         if traction > 0.0:
@@ -318,7 +323,7 @@ class MujocoPlant:
         yaw = self._yaw.output(cmd[1] - omega_z, -down, up, dt)
         if cmd[2] != 0.0 and s > 0.0:
             heave = self._heave.output(cmd[2] - vz, -s * dr.heave_force, s * dr.heave_force,
-                                       dt)
+                                       dt, heavy)
         else:
             heave = self._heave.integral = 0.0      # no heave asked: buoyancy decides
         return ((surge * ax + lateral * sx, surge * ay + lateral * sy,

@@ -67,6 +67,12 @@ class DeadReckoning:
     """
     The odometry pose (``odom`` frame, which starts at the true start pose) and twist.
 
+    Each update integrates the body's true motion since the last one, as a velocity sensor
+    sampled far faster than the update rate would (so a body that bounces on the shore
+    between two updates is not aliased), and adds the error model to it: the displacement
+    in the body frame scaled by (1 + s) plus noise, the heading change plus the gyro bias
+    and noise; the displacement is rotated by the odometry's own heading.
+
     :param start: the truth at the start (odom's origin coincides with it).
     """
 
@@ -84,26 +90,30 @@ class DeadReckoning:
         self.rotation = start.rotation.copy()
         self.linear = np.zeros(3)           # body frame, m/s (what odometry's twist says)
         self.yaw_rate = 0.0
-        self._world_velocity = np.zeros(3)
+        self._last = start
         self.t = start.t
 
     def update(self, truth: Truth) -> None:
-        """Integrate up to ``truth.t`` from the measurement of the body at that instant."""
+        """Integrate the motion from the last update's truth to ``truth``."""
         dt = truth.t - self.t
         if dt <= 0.0:
             return
         e = self.errors
         rng = self._rng
-        body_true = truth.body_velocity
-        self.linear = (1.0 + self.scale) * body_true + rng.normal(0.0, e.speed_noise, 3)
-        noise = float(rng.normal(0.0, e.yaw_rate_noise))
-        rate_before, self.yaw_rate = self.yaw_rate, truth.yaw_rate + self.yaw_bias + noise
-        mean_rate = 0.5 * (rate_before + self.yaw_rate)
-        self.yaw = (self.yaw + mean_rate * dt + math.pi) % (2.0 * math.pi) - math.pi
-        # attitude: the odometry heading with the true roll and pitch (the IMU's gravity)
+        last = self._last
+        turn = (truth.yaw - last.yaw + math.pi) % (2.0 * math.pi) - math.pi
+        # the step in the body frame of the middle of the interval
+        mid_true = last.yaw + 0.5 * turn
         tilt = yaw_matrix(-truth.yaw) @ truth.rotation
+        step_body = (yaw_matrix(mid_true) @ tilt).T @ (truth.position - last.position)
+        step_body = (1.0 + self.scale) * step_body + rng.normal(0.0, e.speed_noise, 3) * dt
+        turn_measured = turn + (self.yaw_bias + float(rng.normal(0.0, e.yaw_rate_noise))) * dt
+        mid = self.yaw + 0.5 * turn_measured
+        self.position = self.position + (yaw_matrix(mid) @ tilt) @ step_body
+        self.yaw = (self.yaw + turn_measured + math.pi) % (2.0 * math.pi) - math.pi
+        # attitude: the odometry heading with the true roll and pitch (the IMU's gravity)
         self.rotation = yaw_matrix(self.yaw) @ tilt
-        velocity = self.rotation @ self.linear
-        self.position = self.position + 0.5 * (velocity + self._world_velocity) * dt
-        self._world_velocity = velocity
+        self.linear = step_body / dt
+        self.yaw_rate = turn_measured / dt
+        self._last = truth
         self.t = truth.t

@@ -43,10 +43,14 @@ class Mount:
         return ' '.join([self.frame] + [f'{v:.6g}' for v in (*self.xyz, *self.rpy)])
 
 
-#: The simulated fish's sensors: a lidar on the back ahead of the centre, 1.6 cm above the
-#: body's top; the sonar in the nose.
-LIDAR_MOUNT = Mount('lidar_link', (0.12, 0.0, 0.08))
+#: The simulated fish's sensors: a lidar on a short mast on the back, 0.19 m above the body's
+#: top (a fish floating at the surface still sees over the beach, and a grazed ground lies
+#: far enough below it to be told from obstacles); the sonar in the nose.
+LIDAR_MOUNT = Mount('lidar_link', (0.12, 0.0, 0.25))
 SONAR_MOUNT = Mount('sonar_link', (0.27, 0.0, 0.0))
+#: A sonar return closer than this to the water surface is the waterline, not the water
+#: (the land beyond the shore lies at the surface's height), m.
+SURFACE_MARGIN = 0.005
 #: Both mounts in the planner's ``sensor_transforms`` form.
 ROBOT_SENSOR_TRANSFORMS = [LIDAR_MOUNT.as_parameter(), SONAR_MOUNT.as_parameter()]
 
@@ -120,15 +124,14 @@ class _RayCaster:
         rot = truth.rotation @ self._r_mount
         return truth.position + truth.rotation @ self._t_mount, rot
 
-    def cast(self, truth) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return (origin (3,), world directions (n, 3), distances (n,), -1 for no hit)."""
-        origin, rot = self.origin_and_rotation(truth)
+    def cast(self, origin: np.ndarray, rot: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Return (world directions (n, 3), distances (n,), -1 for no hit)."""
         dirs = self._local @ rot.T
         self._mj.mj_multiRay(self.plant.model, self.plant.data, origin,
                              np.ascontiguousarray(dirs).reshape(-1), self._groups, 1,
                              self.plant.fish, self._geom, self._dist, None, self._n,
                              self._cutoff)
-        return origin, dirs, self._dist.copy()
+        return dirs, self._dist.copy()
 
 
 class Lidar:
@@ -148,10 +151,11 @@ class Lidar:
         """Return the ranges of one sweep, (beams,) m; +inf no return, -inf too close."""
         s = self.spec
         w = self._world
-        origin, dirs, dist = self._rays.cast(truth)
+        origin, rot = self._rays.origin_and_rotation(truth)
         ranges = np.full(s.beams, np.inf)
         if _under_water(w, origin[None])[0]:
             return ranges               # a submerged lidar sees nothing
+        dirs, dist = self._rays.cast(origin, rot)
         hit = dist >= 0.0
         ends = origin[None, :] + dirs * dist[:, None]
         hit &= ~_under_water(w, ends)
@@ -178,18 +182,21 @@ class Sonar:
         """Return the returns of one ping as points in ``sonar_link``, (M, 3) m."""
         s = self.spec
         w = self._world
-        origin, dirs, dist = self._rays.cast(truth)
+        origin, rot = self._rays.origin_and_rotation(truth)
         if w.water is None or not _under_water(w, origin[None])[0]:
             return np.zeros((0, 3))     # sound does not leave the water
+        dirs, dist = self._rays.cast(origin, rot)
         r = dist + self._rng.normal(0.0, s.noise_std, len(dist))
-        ends_z = origin[2] + dirs[:, 2] * dist
-        keep = (dist >= 0.0) & (ends_z < w.water.surface_z) & (r >= s.range_min) & \
-            (r <= s.range_max)
+        keep = (dist >= 0.0) & (r >= s.range_min) & (r <= s.range_max)
+        ends = origin[None, :] + dirs[keep] * dist[keep, None]
+        # the hit must be in the water: not on the shore above the waterline, not beyond
+        # the surface (a straight ray between two points under it stays under it)
+        keep[keep] = _under_water(w, ends, SURFACE_MARGIN)
         return self._local[keep] * r[keep, None]
 
 
-def _under_water(world, points: np.ndarray) -> np.ndarray:
-    """(N,) bool: inside the water region and below its surface."""
+def _under_water(world, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """(N,) bool: inside the water region and more than ``margin`` below its surface."""
     if world.water is None:
         return np.zeros(len(points), dtype=bool)
-    return world.in_water_region(points) & (points[:, 2] < world.water.surface_z)
+    return world.in_water_region(points) & (points[:, 2] < world.water.surface_z - margin)

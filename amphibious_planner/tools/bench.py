@@ -3,8 +3,10 @@
 
     bench step|quality|loop|all [--quick] [--json] [--out DIR] [suite options]
 
-``quality`` (:mod:`bench_quality`): success, collisions and path ratio of the four methods
-on seeded world families and BARN.  ``loop`` (:mod:`bench_loop`): odometry -> cmd_vel
+``quality`` (:mod:`bench_quality`): success, collisions and path ratio of the methods on
+seeded world families and BARN, in the robot and/or the ideal profile.  ``plant``
+(:mod:`bench_plant`): the robot profile's simulator speed and the planner's step on lidar
+and sonar data.  ``loop`` (:mod:`bench_loop`): odometry -> cmd_vel
 latency of the real nodes over DDS.  ``all`` runs the three in turn and prints one object
 with a key per suite.  ``--quick`` makes each suite end within about a minute.
 
@@ -53,8 +55,11 @@ CYCLES_PER_REP = 5        # K x T x M distance evaluations per reference step
 def build_parser() -> ArgumentParser:
     """Build the command-line interface."""
     p = ArgumentParser(prog='bench', description='Planner benchmarks.')
-    p.add_argument('suite', choices=['step', 'quality', 'loop', 'all'],
-                   help='which suite to run (all: step, quality and loop in turn)')
+    p.add_argument('suite', choices=['step', 'quality', 'loop', 'plant', 'all'],
+                   help='which suite to run (all: step, plant, quality and loop in turn)')
+    p.add_argument('--profile', choices=['robot', 'ideal', 'both'], default='robot',
+                   help='quality: simulation profile (both: side by side on the same '
+                        'worlds)')
     p.add_argument('--quick', action='store_true', help='a preset that ends within a minute')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--out', default='bench_out', help='folder for CSV and PNG output')
@@ -309,8 +314,10 @@ def quality(args) -> Dict:
             fail('bench', UsageError(f'BARN data not found at {barn_path()} (the copy of '
                                      'shared/ next to the checkout, or set AMPHIBIOUS_BARN; '
                                      '--barn 0 skips BARN)'))
+    profiles = ('robot', 'ideal') if args.profile == 'both' else (args.profile,)
     runs = run_quality(per, barn, steps, args.workers, families,
-                       progress=lambda i, n, w: _progress(i, n, w, False))
+                       progress=lambda i, n, w: _progress(i, n, w, False),
+                       profiles=profiles)
     summary = summarise(runs)
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, 'quality_runs.csv')
@@ -320,25 +327,33 @@ def quality(args) -> Dict:
         w.writerows(runs)
     files = [csv_path] + plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4)
 
-    def pick(family, method, key):
+    def pick(family, method, key, profile):
         return next((s[key] for s in summary if s['family'] == family and
-                     s['method'] == method), None)
-    fams = [s['family'] for s in summary if s['method'] == 'hybrid'
-            and s['family'] not in ('all_families', 'barn')]
-    figs = {'hybrid_success_all': pick('all_families', 'hybrid', 'success_rate'),
-            'hybrid_collisions_all': pick('all_families', 'hybrid', 'collision_rate'),
-            'hybrid_worst_family': min(((pick(f, 'hybrid', 'success_rate'), f) for f in fams),
-                                       default=None),
-            'hybrid_barn_success': pick('barn', 'hybrid', 'success_rate'),
-            'hybrid_barn_collisions': pick('barn', 'hybrid', 'collision_rate'),
-            'hybrid_path_ratio_median': pick('all_families', 'hybrid', 'path_ratio_median'),
-            'traditional_apf_success_u_trap': pick('u_trap', 'traditional_apf',
-                                                   'success_rate'),
-            'barn_time_limit_scaled_s': round(BARN_TIME_LIMIT_S, 1),
+                     s['method'] == method and s['profile'] == profile), None)
+    figs = {'barn_time_limit_scaled_s': round(BARN_TIME_LIMIT_S, 1),
             'step_budget_s': steps * 0.1}
+    for profile in profiles:
+        fams = [s['family'] for s in summary if s['method'] == 'hybrid' and
+                s['profile'] == profile and s['family'] not in ('all_families', 'barn')]
+        figs[profile] = {
+            'hybrid_success_all': pick('all_families', 'hybrid', 'success_rate', profile),
+            'hybrid_collisions_all': pick('all_families', 'hybrid', 'collision_rate',
+                                          profile),
+            'hybrid_worst_family': min(((pick(f, 'hybrid', 'success_rate', profile), f)
+                                        for f in fams), default=None),
+            'hybrid_barn_success': pick('barn', 'hybrid', 'success_rate', profile),
+            'hybrid_barn_collisions': pick('barn', 'hybrid', 'collision_rate', profile),
+            'hybrid_path_ratio_median': pick('all_families', 'hybrid', 'path_ratio_median',
+                                             profile),
+            'hybrid_contacts': sum(s['contacts'] for s in summary if s['method'] == 'hybrid'
+                                   and s['profile'] == profile
+                                   and s['family'] != 'all_families')}
+        if profile == 'ideal':
+            figs[profile]['traditional_apf_success_u_trap'] = pick(
+                'u_trap', 'traditional_apf', 'success_rate', profile)
     return {'summary': summary, 'runs': len(runs), 'figures': figs, 'files': files,
             'per_family': per, 'barn_worlds': barn, 'steps': steps,
-            'families': list(families)}
+            'families': list(families), 'profiles': list(profiles)}
 
 
 def loop(args) -> Dict:
@@ -392,11 +407,22 @@ def _print_step(result: Dict) -> None:
 
 def _print_quality(result: Dict) -> None:
     for s in result['summary']:
-        print(f'{s["family"]:22s} {s["method"]:16s} n={s["worlds"]:3d} success '
+        print(f'{s["family"]:22s} {s["method"]:16s} {s["profile"]:6s} n={s["worlds"]:3d} '
+              f'success '
               f'{s["success_rate"]:.2f} collisions {s["collision_rate"]:.2f} path ratio '
               f'{s["path_ratio_median"]} (p90 {s["path_ratio_p90"]}) time '
               f'{s["time_to_goal_median_s"]} s  min clearance {s["min_clearance_m"]}  '
-              f'virtual goals {s["virtual_goals_mean"]}')
+              f'contacts {s["contacts"]}  virtual goals {s["virtual_goals_mean"]}')
+
+
+def _print_plant(result: Dict) -> None:
+    for r in result['plant']:
+        print(f'{r["world"]:24s} {r["geoms"]:4d} geoms: plant + sensors '
+              f'{r["real_time_factor"]:6.1f}x real time (plant alone '
+              f'{r["plant_only_factor"]:6.1f}x)')
+    for r in result['sensor_step']:
+        print(f'{r["medium"]:5s} {r["sensor"]} ({r["beams"]} beams, {r["points_median"]} '
+              f'returns): step median {r["median_ms"]} ms p99 {r["p99_ms"]} ms')
 
 
 def _print_loop(result: Dict) -> None:
@@ -415,6 +441,11 @@ def _run_suite(suite: str, args) -> Dict:
     elif suite == 'loop':
         result = loop(args)
         printer = _print_loop
+    elif suite == 'plant':
+        from .bench_plant import run_plant
+        result = run_plant(args.quick, lambda i, n, label: _progress(i, n, label, False))
+        result['files'] = []
+        printer = _print_plant
     else:
         result = run_step(args.quick, args.reps, False)   # progress goes to stderr
         result['files'] = write_outputs(result, args.out)
@@ -437,7 +468,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     except UsageError as e:
         fail('bench', e)
     t0 = time.perf_counter()
-    suites = ('step', 'quality', 'loop') if args.suite == 'all' else (args.suite,)
+    suites = ('step', 'plant', 'quality', 'loop') if args.suite == 'all' else (args.suite,)
     parts = {}
     for suite in suites:
         ts = time.perf_counter()

@@ -1,9 +1,12 @@
 """
-``bench quality``: success, collisions and path quality of the four methods.
+``bench quality``: success, collisions and path quality of the methods, per profile.
 
 Every world (seeded families of :mod:`bench_worlds`, and BARN) is run with each method of
-``simulate`` under the same step budget; the path ratio divides the path length by the
-grid shortest path of :mod:`shortest_path`.  Runs go to a process pool (one per core).
+``simulate`` under the same step budget, in the ``robot`` profile (``dwa`` and ``hybrid``:
+the point-robot methods have no plant) and/or the ``ideal`` one (all four); the path ratio
+divides the path length by the grid shortest path of :mod:`shortest_path`.  In the robot
+profile a run succeeds when the planner reports the goal and the true position is within
+the world's tolerance, with no contact.  Runs go to a process pool (one per core).
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -18,7 +21,7 @@ from .bench_worlds import barn_path, barn_worlds, FAMILIES, generate
 from .shortest_path import shortest_path_length
 from ..core.config import load_section
 from ..resources import config_path
-from ..sim.loop import METHODS, simulate, SimulationSettings
+from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 
 #: A run that has not come 5 cm closer to the goal for this long (simulated) ends 'stuck'.
 STUCK_S = 120.0
@@ -28,12 +31,13 @@ BARN_TIME_LIMIT_S = 100.0 * 2.0 / 0.13
 
 @dataclass
 class Run:
-    """One world x method."""
+    """One world x method x profile."""
 
     suite: str
     family: str
     world: str
     method: str
+    profile: str
     reached: bool
     collided: bool
     status: str
@@ -43,6 +47,9 @@ class Run:
     time_to_goal_s: Optional[float]
     min_clearance_m: float
     virtual_goals: int
+    contacts: int
+    max_penetration_m: float
+    odometry_error_m: float
 
 
 def _configs():
@@ -51,8 +58,14 @@ def _configs():
             load_section(config_path('environment_detector.yaml'), 'environment_detector'))
 
 
+def methods_of(profile: str) -> Tuple[str, ...]:
+    """The methods run in ``profile``."""
+    return METHODS if profile == 'ideal' else tuple(m for m in METHODS
+                                                    if m not in POINT_METHODS)
+
+
 def _run_world(job: Tuple) -> List[Dict]:
-    suite, family, key, steps = job
+    suite, family, key, steps, profiles = job
     if suite == 'barn':
         world = barn_worlds(barn_path(), limit=None, only=key)[0]
     else:
@@ -62,34 +75,41 @@ def _run_world(job: Tuple) -> List[Dict]:
     planner['apf.max_iterations'] = steps          # the same step budget for every method
     shortest = shortest_path_length(world)
     out = []
-    for method in METHODS:
-        res = simulate(world, method, planner, dynamics, detector,
-                       SimulationSettings(max_time_s=steps * 0.1, stuck_time_s=STUCK_S))
-        ok = res.reached and not res.collided
-        ratio = res.path_length_m / shortest if ok and math.isfinite(shortest) and \
-            shortest > 0 else None
-        out.append(asdict(Run(suite, family, world.name, method, bool(ok), res.collided,
-                              res.status, round(res.path_length_m, 4), round(shortest, 4),
-                              None if ratio is None else round(ratio, 4),
-                              round(res.sim_time_s, 2) if ok else None,
-                              round(res.min_clearance_m, 4), res.virtual_goals)))
+    for profile in profiles:
+        for method in methods_of(profile):
+            res = simulate(world, method, planner, dynamics, detector,
+                           SimulationSettings(max_time_s=steps * 0.1, stuck_time_s=STUCK_S,
+                                              profile=profile))
+            ok = res.reached and not res.collided
+            ratio = res.path_length_m / shortest if ok and math.isfinite(shortest) and \
+                shortest > 0 else None
+            out.append(asdict(Run(suite, family, world.name, method, profile, bool(ok),
+                                  res.collided, res.status, round(res.path_length_m, 4),
+                                  round(shortest, 4),
+                                  None if ratio is None else round(ratio, 4),
+                                  round(res.sim_time_s, 2) if ok else None,
+                                  round(res.min_clearance_m, 4), res.virtual_goals,
+                                  int(res.contacts), round(res.max_penetration_m, 5),
+                                  round(res.odometry_error_m, 4))))
     return out
 
 
-def jobs(per_family: int, barn: int, steps: int, families=FAMILIES,
-         seed: int = 0) -> List[Tuple]:
-    """Return the list of (suite, family, world key, step budget) to run."""
-    out = [('family', f, seed * 1000 + i, steps) for f in families for i in range(per_family)]
+def jobs(per_family: int, barn: int, steps: int, families=FAMILIES, seed: int = 0,
+         profiles: Tuple[str, ...] = ('robot',)) -> List[Tuple]:
+    """Return the list of (suite, family, world key, step budget, profiles) to run."""
+    out = [('family', f, seed * 1000 + i, steps, profiles) for f in families
+           for i in range(per_family)]
     if barn:
         ids = [int(i) for i in np.load(barn_path())['world_ids']]
-        out += [('barn', 'barn', i, steps) for i in ids[:barn]]
+        out += [('barn', 'barn', i, steps, profiles) for i in ids[:barn]]
     return out
 
 
 def run_quality(per_family: int, barn: int, steps: int, workers: int,
-                families=FAMILIES, progress=None) -> List[Dict]:
+                families=FAMILIES, progress=None,
+                profiles: Tuple[str, ...] = ('robot',)) -> List[Dict]:
     """Run every job on a pool; return the flat list of runs."""
-    todo = jobs(per_family, barn, steps, families)
+    todo = jobs(per_family, barn, steps, families, profiles=profiles)
     runs: List[Dict] = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, rows in enumerate(pool.map(_run_world, todo, chunksize=1)):
@@ -100,17 +120,18 @@ def run_quality(per_family: int, barn: int, steps: int, workers: int,
 
 
 def summarise(runs: List[Dict]) -> List[Dict]:
-    """Per family (and 'all', and 'barn') x method: rates, ratios, times, clearances."""
-    groups: Dict[Tuple[str, str], List[Dict]] = {}
+    """Per family (and 'all', and 'barn') x method x profile: rates, ratios, clearances."""
+    groups: Dict[Tuple[str, str, str], List[Dict]] = {}
     for r in runs:
-        groups.setdefault((r['family'], r['method']), []).append(r)
+        groups.setdefault((r['family'], r['method'], r['profile']), []).append(r)
         if r['suite'] == 'family':
-            groups.setdefault(('all_families', r['method']), []).append(r)
+            groups.setdefault(('all_families', r['method'], r['profile']), []).append(r)
     out = []
-    for (family, method), rs in sorted(groups.items()):
+    for (family, method, profile), rs in sorted(groups.items()):
         ratios = [r['path_ratio'] for r in rs if r['path_ratio'] is not None]
         times = [r['time_to_goal_s'] for r in rs if r['time_to_goal_s'] is not None]
-        out.append({'family': family, 'method': method, 'worlds': len(rs),
+        out.append({'family': family, 'method': method, 'profile': profile,
+                    'worlds': len(rs),
                     'success_rate': round(sum(r['reached'] for r in rs) / len(rs), 4),
                     'collision_rate': round(sum(r['collided'] for r in rs) / len(rs), 4),
                     'path_ratio_median': round(float(np.median(ratios)), 4) if ratios else None,
@@ -119,41 +140,48 @@ def summarise(runs: List[Dict]) -> List[Dict]:
                     'time_to_goal_median_s': round(float(np.median(times)), 2) if times
                     else None,
                     'min_clearance_m': round(min(r['min_clearance_m'] for r in rs), 4),
+                    'contacts': int(sum(r['contacts'] for r in rs)),
+                    'max_penetration_m': round(max(r['max_penetration_m'] for r in rs), 5),
+                    'odometry_error_p90_m': round(float(np.percentile(
+                        [r['odometry_error_m'] for r in rs], 90)), 4),
                     'virtual_goals_mean': round(float(np.mean(
                         [r['virtual_goals'] for r in rs])), 2)})
     return out
 
 
 def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int = 4) -> List[str]:
-    """Success bars, path-ratio boxes and a gallery of failed hybrid runs."""
+    """Success bars, path-ratio boxes and a gallery of failed hybrid runs, per profile."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     files = []
     fams = sorted({s['family'] for s in summary})
+    combos = sorted({(s['profile'], s['method']) for s in summary},
+                    key=lambda c: (c[0] != 'robot', METHODS.index(c[1])))
     fig, ax = plt.subplots(figsize=(12, 4.5))
-    width = 0.8 / len(METHODS)
-    for j, m in enumerate(METHODS):
-        vals = [next((s['success_rate'] for s in summary
-                      if s['family'] == f and s['method'] == m), 0.0) for f in fams]
-        ax.bar(np.arange(len(fams)) + j * width, vals, width, label=m)
+    width = 0.8 / len(combos)
+    for j, (profile, m) in enumerate(combos):
+        vals = [next((s['success_rate'] for s in summary if s['family'] == f and
+                      s['method'] == m and s['profile'] == profile), 0.0) for f in fams]
+        ax.bar(np.arange(len(fams)) + j * width, vals, width, label=f'{m} ({profile})',
+               hatch='//' if profile == 'ideal' else None)
     ax.set_xticks(np.arange(len(fams)) + 0.4 - width / 2)
     ax.set_xticklabels(fams, rotation=25, ha='right', fontsize=8)
     ax.set_ylabel('success rate')
     ax.set_ylim(0, 1.05)
-    ax.legend(fontsize=8, ncol=4)
-    ax.set_title('bench quality: success by family and method')
+    ax.legend(fontsize=7, ncol=3)
+    ax.set_title('bench quality: success by family, method and profile')
     fig.tight_layout()
     files.append(os.path.join(out, 'quality_success.png'))
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, 4))
-    data = [[r['path_ratio'] for r in runs if r['method'] == m and r['path_ratio']]
-            for m in METHODS]
+    fig, ax = plt.subplots(figsize=(9, 4))
+    data = [[r['path_ratio'] for r in runs if r['method'] == m and r['profile'] == profile
+             and r['path_ratio']] for profile, m in combos]
     ax.boxplot([d if d else [np.nan] for d in data])
-    ax.set_xticks(np.arange(1, len(METHODS) + 1))
-    ax.set_xticklabels(list(METHODS))
+    ax.set_xticks(np.arange(1, len(combos) + 1))
+    ax.set_xticklabels([f'{m}\n({profile})' for profile, m in combos], fontsize=8)
     ax.set_ylabel('path length / shortest path')
     ax.set_title('path ratio of successful runs')
     fig.tight_layout()
@@ -169,8 +197,8 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
                  if r['suite'] == 'barn' else
                  generate(r['family'], int(r['world'].rsplit('_', 1)[1])))
         res = simulate(world, 'hybrid', planner, dynamics, detector,
-                       SimulationSettings(max_time_s=300.0))
-        files.append(os.path.join(out, f'failed_{r["world"]}.png'))
+                       SimulationSettings(max_time_s=300.0, profile=r['profile']))
+        files.append(os.path.join(out, f'failed_{r["world"]}_{r["profile"]}.png'))
         plot_run(world, res, files[-1])
     return files
 
