@@ -28,9 +28,10 @@ from .plant import Truth, yaw_matrix
 @dataclass(frozen=True)
 class OdometryErrors:
     """
-    The error model: a navigation-grade velocity-aided dead reckoning (a Doppler velocity
-    log or leg odometry with a calibrated tactical gyro), the kind a robot that must stop
-    within 0.2 m of a goal it cannot see needs.
+    The error model: a navigation-grade velocity-aided dead reckoning.
+
+    A Doppler velocity log or leg odometry with a calibrated tactical gyro: the kind a
+    robot that must stop within 0.2 m of a goal it cannot see needs.
 
     :param scale_std: 0.1 % speed scale error (1 sigma), clipped at ``scale_max`` (0.3 %).
     :param yaw_bias_std: gyro bias after calibration, 1e-5 rad/s (2 deg/h), clipped at

@@ -1,6 +1,8 @@
 """
-``bench plant``: how fast the robot profile's simulator runs (no planner), and what the
-planner's step costs on the data its sensors give.
+``bench plant``: the robot profile's simulator speed, and the planner's step on its data.
+
+How fast the plant and its sensors run without a planner, and what a planner step costs
+on the lidar and sonar data they give.
 
 Plant + sensors: per world, the MuJoCo fish is driven for ``seconds`` of simulated time by
 a scripted command (surge with a slow weave, heave under water) at the 10 Hz control rate,
@@ -34,7 +36,7 @@ def _worlds(barn: Optional[str]) -> List:
 
 
 def _script(t: float, wet: bool) -> np.ndarray:
-    """The scripted command: cruise with a slow weave; gentle heave under water."""
+    """Return the scripted command: cruise with a slow weave; gentle heave under water."""
     return np.array([0.2 if wet else 0.12, 0.1 * math.sin(0.3 * t),
                      0.05 * math.sin(0.2 * t) if wet else 0.0])
 

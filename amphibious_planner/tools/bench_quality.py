@@ -59,7 +59,7 @@ def _configs():
 
 
 def methods_of(profile: str) -> Tuple[str, ...]:
-    """The methods run in ``profile``."""
+    """Return the methods run in ``profile``."""
     return METHODS if profile == 'ideal' else tuple(m for m in METHODS
                                                     if m not in POINT_METHODS)
 

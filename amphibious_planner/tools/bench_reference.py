@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from ..core.dynamic_window import (DwaParams, dynamic_window, reference_speed, RobotState,
-                                   sample_window)
+from ..core.dynamic_window import (DwaParams, dynamic_window, HEADING_SURGE_FLOOR, reference_speed,
+                                   RobotState, sample_window)
 from ..core.dynamics import DynamicLimits
 
 
@@ -85,10 +85,11 @@ def reference_plan(state: RobotState, limits: DynamicLimits, points: np.ndarray,
         if planar:
             to_t = to_t[:2]
             direction = np.array([math.cos(yaws[-1]), math.sin(yaws[-1])])
-        elif math.hypot(v_c, vz_c) > 1e-9:
-            direction = np.array([math.cos(yaws[-1]) * v_c, math.sin(yaws[-1]) * v_c, vz_c])
         else:
-            direction = np.array([math.cos(yaws[-1]), math.sin(yaws[-1]), 0.0])
+            # credited with at least HEADING_SURGE_FLOOR forward: the nose's yaw counts
+            ahead = max(v_c, HEADING_SURGE_FLOOR)
+            direction = np.array([math.cos(yaws[-1]) * ahead, math.sin(yaws[-1]) * ahead,
+                                  vz_c])
         n_t, n_d = float(np.linalg.norm(to_t)), float(np.linalg.norm(direction))
         cos = float(direction @ to_t) / max(n_t * n_d, 1e-12)
         h = 1.0 - math.acos(max(-1.0, min(1.0, cos))) / math.pi

@@ -1,8 +1,8 @@
 """
 ``bringup``: start the four nodes as separate processes, watch them, report, stop them.
 
-    bringup [--world NAME|FILE] [--profile robot|ideal] [--namespace NS] [--until-goal]
-            [--timeout S] [--real-time-factor F] [--plot OUT.png] [--json]
+    bringup [--world NAME|FILE] [--profile robot|ideal] [--namespace NS]
+            [--until-goal] [--timeout S] [--real-time-factor F] [--plot OUT.png] [--json]
 
 Each node runs as its own process with the installed YAML file(s) and
 ``use_sim_time:=true`` (fish_sim publishes the clock).  bringup sends the world's goal on
@@ -10,9 +10,9 @@ Each node runs as its own process with the installed YAML file(s) and
 ``simulate --json``.  With ``--profile robot`` (the default) the planner gets the
 simulated sensor mounts (``sensor_transforms``) and half the world's goal tolerance (the
 other half is the odometry's); the goal counts as reached when the planner says so and the
-true position is within the world's tolerance.  Ctrl-C / SIGTERM are forwarded; every child is stopped (SIGINT, then
-SIGTERM, then SIGKILL) and also dies with bringup if bringup itself is killed; the exit
-status is non-zero if a child died.  DDS stays on this machine:
+true position is within the world's tolerance.  Ctrl-C / SIGTERM are forwarded; every
+child is stopped (SIGINT, then SIGTERM, then SIGKILL) and also dies with bringup if
+bringup itself is killed; the exit status is non-zero if a child died.  DDS stays on this machine:
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and, without ``ROS_DOMAIN_ID``, a
 free-looking domain is picked and printed.
 """
@@ -71,7 +71,7 @@ def die_with_parent() -> None:
 
 
 def profile_arguments(profile: str, world_tolerance: float) -> Dict[str, List[str]]:
-    """The per-node ROS arguments a simulation profile needs."""
+    """Return the per-node ROS arguments a simulation profile needs."""
     if profile != 'robot':
         return {'fish_sim': ['-p', 'profile:=ideal']}
     mounts = '[' + ', '.join(f"'{m}'" for m in ROBOT_SENSOR_TRANSFORMS) + ']'
