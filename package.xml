@@ -27,11 +27,17 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- MuJoCo is the physics plant of fish_sim's robot profile only; the planner, the detector
+       and the dynamics server never import it.  rosdep takes it from pip (Noble:
+       PIP_BREAK_SYSTEM_PACKAGES=1); on a robot's companion computer skip it with
+       AMPHIBIOUS_PLANNER_SIM=off rosdep install ... -->
+  <exec_depend condition="$AMPHIBIOUS_PLANNER_SIM != off">python3-mujoco-pip</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-mujoco-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

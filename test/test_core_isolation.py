@@ -51,3 +51,41 @@ def test_rclpy_is_importable_in_this_environment():
     out = subprocess.run([sys.executable, '-c', 'import rclpy; print("ok")'],
                          capture_output=True, text=True)
     assert out.stdout.strip() == 'ok', out.stderr
+
+
+def test_robot_nodes_run_without_mujoco():
+    # MuJoCo is an optional simulation dependency (setup.py's ``sim`` extra, package.xml's
+    # conditional key): the three robot nodes must import and build without it.
+    code = ('import sys\n'
+            'sys.modules["mujoco"] = None   # any "import mujoco" now raises ImportError\n'
+            'import amphibious_planner.nodes.planner, amphibious_planner.nodes.dynamics_server\n'
+            'import amphibious_planner.nodes.environment_detector, amphibious_planner.nodes.fish_sim\n'
+            'from amphibious_planner.sim.mjcf import MjcfError\n'
+            'from amphibious_planner.sim.profiles import make_rig\n'
+            'from amphibious_planner.sim.world import load_world\n'
+            'from amphibious_planner.resources import world_path\n'
+            'from amphibious_planner.core.config import medium_limits\n'
+            'from amphibious_planner.core.parameters import DYNAMICS_SPECS, defaults\n'
+            'w = load_world(world_path("amphibious_demo"))\n'
+            'limits = medium_limits(defaults(DYNAMICS_SPECS))\n'
+            'make_rig("ideal", w, limits)\n'
+            'try:\n'
+            '    make_rig("robot", w, limits)\n'
+            'except MjcfError as e:\n'
+            '    print("robot:", e)\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "robot: the robot profile needs MuJoCo" in out.stdout
+    assert "amphibious_planner[sim]" in out.stdout
+
+
+def test_mujoco_is_an_optional_dependency_in_both_build_paths():
+    import pathlib
+    import xml.etree.ElementTree as ET
+    root = pathlib.Path(__file__).resolve().parents[1]
+    xml = ET.parse(root / 'package.xml').getroot()
+    sim_keys = [e for e in xml.iter('exec_depend') if e.text == 'python3-mujoco-pip']
+    assert len(sim_keys) == 1 and sim_keys[0].get('condition'), 'mujoco must be conditional'
+    setup_text = (root / 'setup.py').read_text()
+    assert "SIM = ['mujoco>=4,<5']" in setup_text and "'sim': SIM" in setup_text
+    assert "install_requires=['setuptools']" in setup_text

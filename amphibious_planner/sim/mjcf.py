@@ -55,7 +55,7 @@ FLUID_COEFFICIENTS = (0.5, 0.25, 1.5, 0.0, 0.0)
 
 
 class MjcfError(ValueError):
-    """A world the MuJoCo plant cannot build, with the reason."""
+    """A world the MuJoCo plant cannot build (or MuJoCo is missing), with the reason."""
 
 
 @dataclass(frozen=True)

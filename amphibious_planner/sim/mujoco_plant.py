@@ -156,7 +156,12 @@ class MujocoPlant:
 
     def __init__(self, world: World, body: FishBody = FishBody(),
                  drive: FinDrive = FinDrive(), timestep: float = 0.01):
-        import mujoco       # the planner never needs it; only this plant does
+        try:
+            import mujoco   # the planner never needs it; only this plant does
+        except ImportError as e:
+            raise MjcfError(f'the robot profile needs MuJoCo ({e}): pip install '
+                            "'amphibious_planner[sim]' or rosdep key python3-mujoco-pip; "
+                            'or choose the ideal profile') from None
         self._mj = mujoco
         self.world = world
         self.body = FishBody(body.mass, world.robot_radius, body.half_width,
