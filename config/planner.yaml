@@ -69,6 +69,12 @@
       safety_margin: 0.05
       # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower.
       exact_clearance: false
+      # The window also checks the obstacle cells the wavefront remembers (guide.memory_s) that the current data do not show: what went out of the sensor's field of view or behind another obstacle still counts.
+      remember_obstacles: true
+      # Under water the current is estimated from the sway odometry reports (a fish cannot swim sideways) over about this long, and every rollout is carried along by it; 0 turns the estimate off, s. [0 .. 600]
+      drift_time_constant: 10.0
+      # Largest current the estimate may report, m/s (bounds what bad odometry can do). [0 .. 5]
+      drift_max_speed: 0.3
     guide:
       # Hybrid planner: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
       enabled: true

@@ -41,6 +41,15 @@ def test_bench_rejects_bad_arguments():
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'step',
                           '--reps', '0'], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and '--reps must be >= 1' in out.stderr
+    for extra, message in ((['--current', 'nan'], '--current must be a speed'),
+                           (['--current', '-0.1'], '--current must be a speed'),
+                           (['--methods', 'dwa'], '--methods must name hybrid'),
+                           (['--methods', 'hybrid,teleport'], '--methods must name hybrid')):
+        out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench',
+                              'quality', '--barn', '0'] + extra,
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2 and message in out.stderr, (extra, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1
 
 
 def test_bench_quality_json_shape_and_files(tmp_path):

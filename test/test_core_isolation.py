@@ -59,7 +59,8 @@ def test_robot_nodes_run_without_mujoco():
     code = ('import sys\n'
             'sys.modules["mujoco"] = None   # any "import mujoco" now raises ImportError\n'
             'import amphibious_planner.nodes.planner, amphibious_planner.nodes.dynamics_server\n'
-            'import amphibious_planner.nodes.environment_detector, amphibious_planner.nodes.fish_sim\n'
+            'import amphibious_planner.nodes.environment_detector\n'
+            'import amphibious_planner.nodes.fish_sim\n'
             'from amphibious_planner.sim.mjcf import MjcfError\n'
             'from amphibious_planner.sim.profiles import make_rig\n'
             'from amphibious_planner.sim.world import load_world\n'
@@ -75,8 +76,8 @@ def test_robot_nodes_run_without_mujoco():
             '    print("robot:", e)\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert "robot: the robot profile needs MuJoCo" in out.stdout
-    assert "amphibious_planner[sim]" in out.stdout
+    assert 'robot: the robot profile needs MuJoCo' in out.stdout
+    assert 'amphibious_planner[sim]' in out.stdout
 
 
 def test_mujoco_is_an_optional_dependency_in_both_build_paths():

@@ -52,17 +52,25 @@ class DwaParams:
     safety_margin: float = 0.05
     exact_clearance: bool = False
     remember_obstacles: bool = True
+    drift_time_constant: float = 10.0
+    drift_max_speed: float = 0.3
 
 
 @dataclass(frozen=True)
 class RobotState:
-    """Pose and body-frame velocity: position (3,) m, yaw rad, v m/s, w rad/s, vz m/s."""
+    """
+    Pose and body-frame velocity: position (3,) m, yaw rad, v m/s, w rad/s, vz m/s.
+
+    ``sway`` is the body's lateral speed, m/s (odometry's ``linear.y``): a fish cannot
+    command it, so under water it measures the current (:mod:`drift`).
+    """
 
     position: np.ndarray
     yaw: float
     v: float = 0.0
     w: float = 0.0
     vz: float = 0.0
+    sway: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -272,12 +280,16 @@ HEADING_SURGE_FLOOR = 0.05
 
 # ----------------------------------------------------------------------------- terms
 def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
-                 target: np.ndarray, planar: bool, arrive_radius: float) -> np.ndarray:
+                 target: np.ndarray, planar: bool, arrive_radius: float,
+                 drift: Optional[np.ndarray] = None) -> np.ndarray:
     """
     Score heading(v, omega): 1 - angle/pi, the angle between the motion and the target.
 
     The angle is between the final direction of motion and the bearing from the
-    rollout's end to the heading target.  A rollout that passes within
+    rollout's end to the heading target.  Under water with a ``drift`` (the estimated
+    current, (3,) m/s) the direction of motion is over the ground: the candidate's own
+    velocity plus the drift, so that a fish crabbing into a cross-current is credited
+    with where it goes, not where it points.  A rollout that passes within
     ``arrive_radius`` of the target scores 1 (it arrives; no bearing is needed); with 0
     none does.
 
@@ -296,6 +308,8 @@ def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
         v = np.maximum(commands[:, 0], HEADING_SURGE_FLOOR)
         vz = commands[:, 2]
         d = np.stack([cy * v, sy * v, vz], axis=1)
+        if drift is not None:
+            d += drift[None, :]
     n_t = np.linalg.norm(to_t, axis=1)
     n_d = np.linalg.norm(d, axis=1)
     cos = np.einsum('ij,ij->i', d, to_t) / np.maximum(n_t * n_d, 1e-12)
@@ -382,7 +396,7 @@ def normalise(term: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
                 target: np.ndarray, params: DwaParams, dt: float, radius: float,
                 planar: bool, arrive_radius: float = 0.0, floor=None,
-                floor_offset: float = 0.0) -> WindowResult:
+                floor_offset: float = 0.0, drift: Optional[np.ndarray] = None) -> WindowResult:
     """
     Choose the command for one control period.
 
@@ -396,11 +410,19 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     :param arrive_radius: rollouts passing this close to ``target`` score full heading.
     :param floor: under water, the seen bottom (:class:`terrain.FloorGrid`) or None:
         rollouts are kept ``floor_offset`` above it (:func:`follow_floor`).
+    :param drift: under water, the estimated current (3,) m/s (:mod:`drift`) or None:
+        every rollout is carried along by it, and the heading term scores the motion
+        over the ground.
     """
     window = dynamic_window(state, limits, dt, planar)
     axes = sample_axes(window, params, planar)
     commands = _grid(axes)
     positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)
+    if drift is not None and not planar:
+        t = params.rollout_dt * np.arange(1, positions.shape[1] + 1, dtype=float)
+        positions += drift[None, None, :] * t[None, :, None]
+    else:
+        drift = None
     if floor is not None and not planar:
         follow_floor(positions, floor, floor_offset)
     res = params.grid_resolution_2d if planar else params.grid_resolution_3d
@@ -424,9 +446,9 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
 
     if arrive_radius > 0.0 and _beyond_reach(state, axes, target, planar,
                                              positions.shape[1] * params.rollout_dt,
-                                             arrive_radius):
+                                             arrive_radius, drift):
         arrive_radius = 0.0         # no rollout can come that close: skip the (K, T) test
-    heading = heading_term(positions, yaws, commands, target, planar, arrive_radius)
+    heading = heading_term(positions, yaws, commands, target, planar, arrive_radius, drift)
     dist = clearance_term(rc.clearance)
     vel = velocity_term(commands, limits, reference_speed(state, target, limits, planar))
     scores = (params.heading_weight * normalise(heading, admissible)
@@ -452,18 +474,20 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
 
 
 def _beyond_reach(state: RobotState, axes: tuple, target: np.ndarray, planar: bool,
-                  duration: float, radius: float) -> bool:
+                  duration: float, radius: float, drift: Optional[np.ndarray] = None) -> bool:
     """
     Tell whether every rollout stays farther than ``radius`` from ``target``.
 
     A ramped speed lies between the current one and the candidate's, so no rollout point
-    is farther from the start than ``duration`` times the largest of them.
+    is farther from the start than ``duration`` times the largest of them (plus the
+    drift's speed).
     """
     v = max(abs(state.v), float(np.abs(axes[0]).max()))
     vz = 0.0 if planar else max(abs(state.vz), float(np.abs(axes[2]).max()))
+    carried = 0.0 if drift is None else float(np.linalg.norm(drift))
     d = np.asarray(target, float) - state.position
     gap = float(np.hypot(d[0], d[1]) if planar else np.linalg.norm(d))
-    return gap > radius + duration * math.hypot(v, vz) + 1e-9
+    return gap > radius + duration * (math.hypot(v, vz) + carried) + 1e-9
 
 
 def _turn_to_escape(state: RobotState, yaws: np.ndarray, admissible: np.ndarray,

@@ -29,12 +29,13 @@ the path is built from the same cloud, pose and time, so the decisions do not de
 who calls it.  A new target, a robot off the path or a counteraction still replans at once.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Optional
 
 import numpy as np
 
+from .drift import DriftEstimator
 from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
 from .improved_field import ApfParams, improved_forces, VirtualGoalManager
@@ -145,17 +146,23 @@ class HybridPlanner:
         self._fresh_memory = False  # the stored path's memory news is not read yet
         self._prepared: Optional[PreparedObstacles] = None
         self.floor = FloorMap()
+        self.drift = DriftEstimator(config.dwa.drift_time_constant, config.dwa.drift_max_speed)
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
         self.config = config
         self.vgm.set_params(config.apf)
+        if (config.dwa.drift_time_constant, config.dwa.drift_max_speed) != \
+                (self.drift.time_constant, self.drift.max_speed):
+            self.drift = DriftEstimator(config.dwa.drift_time_constant,
+                                        config.dwa.drift_max_speed)
 
     def reset_clock(self) -> None:
         """Forget time-based history (the clock jumped back)."""
         self.vgm.reset_progress()
         self.memory.clear()
         self.floor.clear()
+        self.drift.reset()
         self._blocked_since = None
         self._best_t = None
         self._forget_path()
@@ -362,6 +369,15 @@ class HybridPlanner:
             return PlanResult(zero, NO_GOAL, medium)
         if medium not in ('land', 'water'):
             return PlanResult(zero, MEDIUM_UNKNOWN, medium)
+        drift = None
+        if medium == 'water':
+            if self.drift.update(state.yaw, state.v, state.sway, t).any():
+                drift = self.drift.velocity
+                # the window and the rollouts work in the fins' speed through the water
+                state = replace(state, v=self.drift.through_water(state.yaw, state.v))
+            self.drift.commanded(0.0, limits)   # until a command is chosen below
+        else:
+            self.drift.reset()          # the ground holds the body: no current on land
         q = np.asarray(state.position, dtype=float)
         goal_dist = float(np.linalg.norm(q - self.goal))
         if self.goal_done or goal_dist <= cfg.goal_tolerance:
@@ -429,8 +445,10 @@ class HybridPlanner:
         result = plan_window(state, limits, obstacles, heading_target, cfg.dwa,
                              cfg.control_period, cfg.robot_radius, planar,
                              arrive_radius=arrive, floor=floor,
-                             floor_offset=cfg.terrain.base_height)
+                             floor_offset=cfg.terrain.base_height, drift=drift)
         command = clamp_command(result.command, limits, planar)
+        if not planar:
+            self.drift.commanded(float(command[0]), limits)
         if result.index < 0:
             status = BRAKING
         return PlanResult(command, status, medium, target=target,

@@ -157,6 +157,12 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
               'The window also checks the obstacle cells the wavefront remembers '
               '(guide.memory_s) that the current data do not show: what went out of the '
               "sensor's field of view or behind another obstacle still counts.", 'bool'),
+    _f('dwa.drift_time_constant', 10.0, 0.0, 600.0,
+       'Under water the current is estimated from the sway odometry reports (a fish '
+       'cannot swim sideways) over about this long, and every rollout is carried along '
+       'by it; 0 turns the estimate off, s.'),
+    _f('dwa.drift_max_speed', 0.3, 0.0, 5.0,
+       'Largest current the estimate may report, m/s (bounds what bad odometry can do).'),
 )
 
 GUIDE_SPECS: Tuple[ParamSpec, ...] = (

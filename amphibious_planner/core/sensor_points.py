@@ -56,13 +56,14 @@ def robot_state(position: np.ndarray, rotation: np.ndarray, linear: np.ndarray,
     """
     Build the planner's state from odometry: pose in ``odom``, body-frame twist (REP 105).
 
-    Surge is the body x speed; heave the vertical speed in ``odom`` (the body's twist
-    rotated, so a pitched body's surge is not taken for heave); yaw rate about z.
+    Surge is the body x speed, sway the body y speed; heave the vertical speed in
+    ``odom`` (the body's twist rotated, so a pitched body's surge is not taken for heave);
+    yaw rate about z.
     """
     lin = np.asarray(linear, dtype=float).reshape(3)
     vz = float(rotation[2, 0] * lin[0] + rotation[2, 1] * lin[1] + rotation[2, 2] * lin[2])
     return RobotState(np.asarray(position, dtype=float).reshape(3), yaw_of(rotation),
-                      float(lin[0]), float(yaw_rate), vz)
+                      float(lin[0]), float(yaw_rate), vz, float(lin[1]))
 
 
 class SensorFrames:

@@ -7,7 +7,7 @@ what the fins can deliver bounds it (:class:`FinDrive`).  Everything else is phy
 
 * mass, inertia and the ellipsoid shape of :class:`~amphibious_planner.sim.mjcf.FishBody`;
   gravity; buoyancy rho V g (scaled by how much of the body is under the surface) at the
-  centre of buoyancy, 1 cm above the centre of mass, so the body rights itself;
+  centre of buoyancy, 2 cm above the centre of mass, so the body rights itself;
 * MuJoCo's ellipsoid fluid model (drag, added mass, lift) in the medium the body is in:
   water or air, blended by the submerged share; the water's velocity (``water.current``) is
   the medium's velocity (``opt.wind``), so a fish that does not fight it drifts with it;

@@ -24,6 +24,7 @@ core (numpy and the KD-tree are single-threaded here).
 import csv
 from dataclasses import replace
 import json
+import math
 import os
 import platform
 import resource
@@ -73,6 +74,12 @@ def build_parser() -> ArgumentParser:
                    help='quality: step budget per run, 0.1 s each (default 3000)')
     p.add_argument('--families', default=None,
                    help='quality: comma-separated families (default: all; --quick: four)')
+    p.add_argument('--methods', default=None,
+                   help='quality: comma-separated methods (default: every method of the '
+                        'profile)')
+    p.add_argument('--current', type=float, default=0.0,
+                   help='quality: water current across every start-goal line, m/s (the '
+                        'robot profile feels it; default 0)')
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='quality: worker processes (default: one per core)')
     p.add_argument('--cycles', type=int, default=None,
@@ -293,14 +300,22 @@ def write_outputs(result: Dict, out: str) -> List[str]:
 def quality(args) -> Dict:
     """Run the quality suite and write its CSV, JSON-ready summary and plots."""
     from .bench_quality import BARN_TIME_LIMIT_S, plot_quality, run_quality, summarise
-    from .bench_worlds import FAMILIES
+    from .bench_worlds import DEMO_FAMILY, FAMILIES
     quick_families = ('obstacle_on_line', 'u_trap', 'cluttered_forest', 'shore_crossing')
     families = tuple(args.families.split(',')) if args.families else \
         (quick_families if args.quick else FAMILIES)
-    unknown = sorted(set(families) - set(FAMILIES))
+    unknown = sorted(set(families) - set(FAMILIES) - {DEMO_FAMILY})
     if unknown:
         fail('bench', UsageError(f'unknown families {unknown} (choose from '
-                                 f'{", ".join(FAMILIES)})'))
+                                 f'{", ".join(FAMILIES + (DEMO_FAMILY,))})'))
+    from ..sim.loop import METHODS
+    methods = tuple(args.methods.split(',')) if args.methods else None
+    if methods and (set(methods) - set(METHODS) or 'hybrid' not in methods):
+        fail('bench', UsageError(f'--methods must name hybrid and only methods of '
+                                 f'{", ".join(METHODS)}, got {args.methods}'))
+    if not (math.isfinite(args.current) and 0.0 <= args.current <= 1.0):
+        fail('bench', UsageError(f'--current must be a speed in [0, 1] m/s, got '
+                                 f'{args.current}'))
     per = args.per_family if args.per_family is not None else (1 if args.quick else 50)
     barn = args.barn if args.barn is not None else (1 if args.quick else 250)
     steps = args.steps or 3000
@@ -317,7 +332,7 @@ def quality(args) -> Dict:
     profiles = ('robot', 'ideal') if args.profile == 'both' else (args.profile,)
     runs = run_quality(per, barn, steps, args.workers, families,
                        progress=lambda i, n, w: _progress(i, n, w, False),
-                       profiles=profiles)
+                       profiles=profiles, current=args.current, methods=methods)
     summary = summarise(runs)
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, 'quality_runs.csv')
@@ -331,7 +346,7 @@ def quality(args) -> Dict:
         return next((s[key] for s in summary if s['family'] == family and
                      s['method'] == method and s['profile'] == profile), None)
     figs = {'barn_time_limit_scaled_s': round(BARN_TIME_LIMIT_S, 1),
-            'step_budget_s': steps * 0.1}
+            'step_budget_s': steps * 0.1, 'current_mps': args.current}
     for profile in profiles:
         fams = [s['family'] for s in summary if s['method'] == 'hybrid' and
                 s['profile'] == profile and s['family'] not in ('all_families', 'barn')]

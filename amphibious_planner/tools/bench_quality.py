@@ -17,7 +17,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .bench_worlds import barn_path, barn_worlds, FAMILIES, generate
+from .bench_worlds import (barn_path, barn_worlds, DEMO_FAMILY, FAMILIES, family_world,
+                           with_cross_current)
 from .shortest_path import shortest_path_length
 from ..core.config import load_section
 from ..resources import config_path
@@ -36,6 +37,7 @@ class Run:
     suite: str
     family: str
     world: str
+    key: int
     method: str
     profile: str
     reached: bool
@@ -50,6 +52,7 @@ class Run:
     contacts: int
     max_penetration_m: float
     odometry_error_m: float
+    current_mps: float
 
 
 def _configs():
@@ -58,58 +61,71 @@ def _configs():
             load_section(config_path('environment_detector.yaml'), 'environment_detector'))
 
 
-def methods_of(profile: str) -> Tuple[str, ...]:
-    """Return the methods run in ``profile``."""
-    return METHODS if profile == 'ideal' else tuple(m for m in METHODS
-                                                    if m not in POINT_METHODS)
+def methods_of(profile: str, wanted: Optional[Tuple[str, ...]] = None) -> Tuple[str, ...]:
+    """Return the methods run in ``profile`` (of ``wanted``, default all)."""
+    ms = METHODS if profile == 'ideal' else tuple(m for m in METHODS
+                                                  if m not in POINT_METHODS)
+    return tuple(m for m in ms if wanted is None or m in wanted)
 
 
 def _run_world(job: Tuple) -> List[Dict]:
-    suite, family, key, steps, profiles = job
+    suite, family, key, steps, profiles, current, methods = job
     if suite == 'barn':
         world = barn_worlds(barn_path(), limit=None, only=key)[0]
     else:
-        world = generate(family, key)
+        world = family_world(family, key)
+    if current:
+        # across the start-goal line, to the left for even keys and the right for odd ones
+        world = with_cross_current(world, current, 1 if key % 2 == 0 else -1)
+    seed = key if family == DEMO_FAMILY else 0
     planner, dynamics, detector = _configs()
     planner = dict(planner)
     planner['apf.max_iterations'] = steps          # the same step budget for every method
     shortest = shortest_path_length(world)
     out = []
     for profile in profiles:
-        for method in methods_of(profile):
+        for method in methods_of(profile, methods):
             res = simulate(world, method, planner, dynamics, detector,
                            SimulationSettings(max_time_s=steps * 0.1, stuck_time_s=STUCK_S,
-                                              profile=profile))
+                                              profile=profile, seed=seed))
             ok = res.reached and not res.collided
             ratio = res.path_length_m / shortest if ok and math.isfinite(shortest) and \
                 shortest > 0 else None
-            out.append(asdict(Run(suite, family, world.name, method, profile, bool(ok),
+            out.append(asdict(Run(suite, family, world.name, key, method, profile, bool(ok),
                                   res.collided, res.status, round(res.path_length_m, 4),
                                   round(shortest, 4),
                                   None if ratio is None else round(ratio, 4),
                                   round(res.sim_time_s, 2) if ok else None,
                                   round(res.min_clearance_m, 4), res.virtual_goals,
                                   int(res.contacts), round(res.max_penetration_m, 5),
-                                  round(res.odometry_error_m, 4))))
+                                  round(res.odometry_error_m, 4), float(current))))
     return out
 
 
 def jobs(per_family: int, barn: int, steps: int, families=FAMILIES, seed: int = 0,
-         profiles: Tuple[str, ...] = ('robot',)) -> List[Tuple]:
-    """Return the list of (suite, family, world key, step budget, profiles) to run."""
-    out = [('family', f, seed * 1000 + i, steps, profiles) for f in families
-           for i in range(per_family)]
+         profiles: Tuple[str, ...] = ('robot',), current: float = 0.0,
+         methods: Optional[Tuple[str, ...]] = None) -> List[Tuple]:
+    """
+    Return the list of (suite, family, key, step budget, profiles, current, methods).
+
+    ``current`` (m/s): every world's water flows across its start-goal line at this speed.
+    ``methods``: run only these (default: every method the profile has).
+    """
+    out = [('family', f, seed * 1000 + i, steps, profiles, current, methods)
+           for f in families for i in range(per_family)]
     if barn:
         ids = [int(i) for i in np.load(barn_path())['world_ids']]
-        out += [('barn', 'barn', i, steps, profiles) for i in ids[:barn]]
+        out += [('barn', 'barn', i, steps, profiles, current, methods) for i in ids[:barn]]
     return out
 
 
 def run_quality(per_family: int, barn: int, steps: int, workers: int,
                 families=FAMILIES, progress=None,
-                profiles: Tuple[str, ...] = ('robot',)) -> List[Dict]:
+                profiles: Tuple[str, ...] = ('robot',), current: float = 0.0,
+                methods: Optional[Tuple[str, ...]] = None) -> List[Dict]:
     """Run every job on a pool; return the flat list of runs."""
-    todo = jobs(per_family, barn, steps, families, profiles=profiles)
+    todo = jobs(per_family, barn, steps, families, profiles=profiles, current=current,
+                methods=methods)
     runs: List[Dict] = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, rows in enumerate(pool.map(_run_world, todo, chunksize=1)):
@@ -193,11 +209,14 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
     failed = [r for r in runs if r['method'] == 'hybrid' and not r['reached']][:gallery]
     planner, dynamics, detector = _configs()
     for r in failed:
-        world = (barn_worlds(barn_path(), only=int(r['world'].split('_')[1]))[0]
-                 if r['suite'] == 'barn' else
-                 generate(r['family'], int(r['world'].rsplit('_', 1)[1])))
+        key = int(r['key'])
+        world = (barn_worlds(barn_path(), only=key)[0] if r['suite'] == 'barn' else
+                 family_world(r['family'], key))
+        if r['current_mps']:
+            world = with_cross_current(world, r['current_mps'], 1 if key % 2 == 0 else -1)
         res = simulate(world, 'hybrid', planner, dynamics, detector,
-                       SimulationSettings(max_time_s=300.0, profile=r['profile']))
+                       SimulationSettings(max_time_s=300.0, profile=r['profile'],
+                                          seed=key if r['family'] == DEMO_FAMILY else 0))
         files.append(os.path.join(out, f'failed_{r["world"]}_{r["profile"]}.png'))
         plot_run(world, res, files[-1])
     return files

@@ -8,6 +8,7 @@ world is validated by the same loader as a world file.  BARN worlds are read fro
 ``../shared/benchmarks/barn/barn_train.npz`` (never copied into the repository).
 """
 
+from dataclasses import replace
 import math
 import os
 from typing import Dict, List, Optional
@@ -130,6 +131,32 @@ def generate(family: str, seed: int) -> World:
         except WorldError:
             continue
     raise RuntimeError(f'no valid {family} world for seed {seed}')
+
+
+#: Not generated: the bundled demo world, one run per seed (sensor noise and odometry
+#: errors change with it); ``bench quality --families`` may name it.
+DEMO_FAMILY = 'amphibious_demo'
+
+
+def family_world(family: str, key: int) -> World:
+    """World ``key`` of ``family`` (the demo family is the same world for every key)."""
+    if family == DEMO_FAMILY:
+        from ..resources import world_path
+        from ..sim.world import load_world
+        return load_world(world_path(DEMO_FAMILY))
+    return generate(family, key)
+
+
+def with_cross_current(world: World, speed: float, side: int = 1) -> World:
+    """
+    Return ``world`` with a horizontal current of ``speed`` m/s across the start-goal line.
+
+    ``side`` +1 sets it toward the left of the line (seen from the start), -1 the right.
+    """
+    d = world.goal[:2] - world.start[:2]
+    n = np.array([-d[1], d[0]]) / max(float(np.linalg.norm(d)), 1e-9)
+    current = np.array([n[0], n[1], 0.0]) * float(speed) * (1 if side >= 0 else -1)
+    return replace(world, water=replace(world.water, current=current))
 
 
 def barn_path(default: Optional[str] = None) -> str:
