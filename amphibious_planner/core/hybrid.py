@@ -173,7 +173,8 @@ class HybridPlanner:
         self._fresh_memory = False
 
     def terrain_filter(self, points: np.ndarray, sensor: np.ndarray, position: np.ndarray,
-                       rotation: np.ndarray, medium: str, t: float) -> np.ndarray:
+                       rotation: np.ndarray, medium: str, t: float,
+                       planar_scan: bool = False) -> np.ndarray:
         """
         Drop the terrain from points that came through a sensor mount (:mod:`terrain`).
 
@@ -183,6 +184,10 @@ class HybridPlanner:
         :param points: (N, 3) odom frame, m.
         :param sensor: (3,) the sensor's origin in odom.
         :param rotation: (3, 3) base_link -> odom (odometry's attitude).
+        :param planar_scan: the points are one 2-D scan (a LaserScan).  Its returns lie in
+            one plane through the sensor, so they show no surface to call a floor: on land
+            only the ground tests apply (the floor test is for a sonar's ping at the shore,
+            and would cost its neighbour search on every scan).
         :return: the obstacle points, (M, 3).
         """
         tp = self.config.terrain
@@ -195,8 +200,9 @@ class HybridPlanner:
             else np.zeros(len(pts), dtype=bool)
         if medium == 'land':
             ground |= ground_mask(pts, position, rotation, tp)
-            # a sonar still under water at the shore sees the bottom rise to the waterline
-            ground |= floor_points(pts, tp, sensor)[0]
+            if not planar_scan:
+                # a sonar still under water at the shore sees the bottom rise to the waterline
+                ground |= floor_points(pts, tp, sensor)[0]
             return np.compress(~ground, pts, axis=0)
         if medium == 'water':
             terrain, keys, heights = floor_points(pts, tp, sensor)

@@ -339,7 +339,7 @@ class Planner(Node):
             return
         if origin is not None:      # raw sensor data: take the ground or the bottom out
             pts = self._planner.terrain_filter(pts, origin, state.position, rot, self._medium,
-                                               now)
+                                               now, planar_scan=kind == 'scan')
         cache.value, cache.stamp = pts, now
         self._prepare_due = True
         self._prepare_gc.trigger()      # (_obstacle_points does it too, once called)

@@ -110,12 +110,12 @@ class RobotRig:
         scan = scan_points(self.lidar.scan(truth), spec.angle_min, spec.angle_increment,
                            spec.range_min, spec.range_max)
         parts = []
-        for frame, pts in ((self.lidar.mount.frame, scan),
-                           (self.sonar.mount.frame, self.sonar.ping(truth))):
+        for frame, pts, planar in ((self.lidar.mount.frame, scan, True),
+                                   (self.sonar.mount.frame, self.sonar.ping(truth), False)):
             if len(pts):
                 odom, origin = self.frames.to_odom(frame, pts, o.position, o.rotation)
                 parts.append(planner.terrain_filter(odom, origin, o.position, o.rotation,
-                                                    medium, t))
+                                                    medium, t, planar_scan=planar))
         return np.concatenate(parts) if parts else np.zeros((0, 3))
 
     def advance(self, command: np.ndarray, dt: float) -> Truth:

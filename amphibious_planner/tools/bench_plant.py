@@ -97,7 +97,7 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
             t0 = time.perf_counter()
             pts, origin = rig.frames.to_odom(frame, raw, o.position, o.rotation)
             pts = planner.terrain_filter(pts, origin, o.position, o.rotation, medium,
-                                         0.1 * k)
+                                         0.1 * k, planar_scan=sensor == 'lidar')
             res = planner.plan(rig.state(), pts, medium, limits[medium], 0.1 * k)
             planner.finish_cycle()
             times.append(1e3 * (time.perf_counter() - t0))
