@@ -132,3 +132,12 @@ def test_body_constants_are_consistent():
     assert b.volume * 1000.0 == pytest.approx(b.mass - b.excess_mass)
     assert 4.0 / 3.0 * math.pi * b.half_length * b.half_width * b.half_height == \
         pytest.approx(b.volume)
+
+
+def test_the_plants_true_medium_is_the_worlds():
+    world = load_world(world_file('amphibious_demo'))
+    plant = MujocoPlant(world)
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(world.bounds[0], world.bounds[1], (4000, 3))
+    pts[:200, 2] = world.water.surface_z          # on the surface: land, as the world says
+    assert [plant._medium(p) for p in pts] == list(world.medium_at(pts))

@@ -221,6 +221,16 @@ class MujocoPlant:
         s = (self._surface - (float(p[2]) - c)) / (2.0 * c)
         return 0.0 if s <= 0.0 else 1.0 if s >= 1.0 else s
 
+    def _medium(self, p: np.ndarray) -> str:
+        """The true medium at ``p``: ``World.medium_at`` by the polygon's half planes."""
+        if self._inside is None or not p[2] < self._surface - 1e-9:
+            return 'land'
+        x, y = float(p[0]), float(p[1])
+        for nx, ny, off in self._inside:
+            if nx * x + ny * y < off:
+                return 'land'
+        return 'water'
+
     def truth(self) -> Truth:
         """Return the current ground truth."""
         d = self.data
@@ -228,9 +238,8 @@ class MujocoPlant:
         vel = d.qvel[0:3].copy()            # free joint: world-frame linear velocity
         omega = rot @ d.qvel[3:6]           # body-frame angular velocity -> world
         p = d.xpos[self.fish].copy()
-        medium = str(self.world.medium_at(p[None])[0])
-        return Truth(float(d.time), p, rot, vel, float(omega[2]), medium, self._touching,
-                     self._onsets, self._penetration)
+        return Truth(float(d.time), p, rot, vel, float(omega[2]), self._medium(p),
+                     self._touching, self._onsets, self._penetration)
 
     # ------------------------------------------------------------------ physics
     def step(self, command: np.ndarray, dt: float) -> Truth:
