@@ -126,14 +126,15 @@ def run_until(ros, rec, procs, predicate, wall_timeout, may_be_down=()):
     return False
 
 
-def loop_context(tmp_path):
+def loop_context(tmp_path, profile='robot'):
     """Yield (ros, start); every started process is killed afterwards."""
     domain = fresh_domain()
     env = ros_env(domain)
     ros = InProcess(domain)
     started = []
+    default_profile = profile
 
-    def start(ns='', fish_args=(), rtf=RTF, profile='robot'):
+    def start(ns='', fish_args=(), rtf=RTF, profile=default_profile):
         procs = start_loop(tmp_path, env, ns, fish_args=fish_args, rtf=rtf, profile=profile)
         started.append(procs)
         return procs

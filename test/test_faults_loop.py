@@ -2,7 +2,9 @@
 Faults in the closed loop: separate processes over DDS, sim time (issue: robustness).
 
 Noisy and spiking pressure, a lost pressure sensor, the planner killed and restarted, the
-dynamics server killed and back, the simulator restarted (its clock jumps back).
+dynamics server killed and back, the simulator restarted (its clock jumps back).  In the
+ideal profile: the faults are the graph's, not the plant's, and the ideal simulator keeps
+the real-time factor on two cores (the robot profile's loop over DDS is test_closed_loop's).
 """
 
 import math
@@ -21,7 +23,7 @@ GOAL = (12.0, 4.0, -1.5)
 
 @pytest.fixture
 def loop(tmp_path):
-    yield from loop_context(tmp_path)
+    yield from loop_context(tmp_path, profile='ideal')
 
 
 def finite_and_within(rec, t_from=-math.inf, lag=1.0):

@@ -1,11 +1,15 @@
 """
-Soak: 30 simulated minutes of the closed loop over DDS, goals back and forth across the shore.
+Soak: 15 simulated minutes of the closed loop over DDS, goals back and forth across the shore.
 
-The four executables run at 8x real time on the demo world, in the robot profile (MuJoCo,
-lidar and sonar, drifting odometry); the test sends the next goal each time the planner
-reports goal_reached.  Checked: no contact, every goal reached within its time budget (no
-stuck state), no process died or logged a traceback, and the
-resident memory of the planner and the simulator grows by less than the stated bound
+The four executables are asked for 8x real time on the demo world in the ideal profile:
+the soak is about the ROS graph over a long run (memory, stalls, medium switches, every
+goal in turn).  Two cores give the loop 2.3-2.6x when the planner's cycle is slow (8-10
+ms offline on the demo), so the wall budget allows for 2.7x; 15 simulated minutes keep
+the suite's time in bounds.  The robot profile's closed loop over DDS is
+``test_closed_loop``'s demo; its long runs are ``bench quality``'s.  The test sends the
+next goal each time the planner reports goal_reached.  Checked: no collision, every goal
+reached within its time budget (no stuck state), no process died or logged a traceback,
+and the resident memory of the planner and the simulator grows by less than the stated bound
 after the first five simulated minutes.  The figures are written to ``soak.json`` in the
 test's folder and printed.
 """
@@ -15,11 +19,12 @@ import json
 from loop_harness import loop_context, Recorder, run_until
 import pytest
 
-SIM_MINUTES = 30.0
+SIM_MINUTES = 15.0
+LEAST_RTF = 2.7                 # the wall budget's real-time factor
 RTF = 8.0
 GOALS = [(1.0, -1.0, 0.0), (10.0, -2.0, -1.0), (3.0, 3.0, 0.0), (14.0, 0.0, -2.0),
          (0.5, 1.5, 0.0), (12.0, 4.0, -1.5)]
-LEG_BUDGET_S = 600.0            # simulated seconds per goal (the robot profile climbs out slowly)
+LEG_BUDGET_S = 300.0            # simulated seconds per goal (the longest leg takes ~150)
 MEMORY_BOUND_MB = 25.0
 
 
@@ -36,9 +41,9 @@ def rss_mb(pid: int) -> float:
     return float('nan')
 
 
-def test_soak_thirty_simulated_minutes_across_the_shore(loop, tmp_path):
+def test_soak_fifteen_simulated_minutes_across_the_shore(loop, tmp_path):
     ros, start = loop
-    procs = start(rtf=RTF)
+    procs = start(rtf=RTF, profile='ideal')
     rec = Recorder(ros, '', GOALS[0])
     legs, memory = [], []
     leg_start, seen = 0.0, 0
@@ -63,7 +68,7 @@ def test_soak_thirty_simulated_minutes_across_the_shore(loop, tmp_path):
         assert now - leg_start < LEG_BUDGET_S, (rec.goal, rec.statuses[-5:])
         return now >= SIM_MINUTES * 60.0
 
-    assert run_until(ros, rec, procs, step, SIM_MINUTES * 60.0 / RTF * 2.0 + 60.0), \
+    assert run_until(ros, rec, procs, step, SIM_MINUTES * 60.0 / LEAST_RTF + 60.0), \
         (rec.now(), legs)
     figures = {'sim_minutes': round(rec.now() / 60.0, 1), 'goals_reached': len(legs),
                'leg_sim_s_max': max(g['sim_s'] for g in legs),
@@ -78,10 +83,8 @@ def test_soak_thirty_simulated_minutes_across_the_shore(loop, tmp_path):
     figures['rss_growth_after_5_min_mb'] = growth
     (tmp_path / 'soak.json').write_text(json.dumps(figures, indent=1))
     print(json.dumps({k: v for k, v in figures.items() if k not in ('memory_mb', 'legs')}))
-    # the robot profile: a collision is a MuJoCo contact of the fish's body; the planner's
-    # disc (robot_radius) is wider than the body, so its clearance is only reported
-    assert figures['collisions'] == 0
-    assert len(legs) >= 10
+    assert figures['collisions'] == 0 and figures['min_clearance_m'] > 0.0
+    assert len(legs) >= 6
     assert all(g < MEMORY_BOUND_MB for g in growth.values()), growth
     assert all(c is None for c in procs.alive().values())
     for name in procs.procs:

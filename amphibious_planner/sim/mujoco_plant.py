@@ -222,7 +222,7 @@ class MujocoPlant:
         return 0.0 if s <= 0.0 else 1.0 if s >= 1.0 else s
 
     def _medium(self, p: np.ndarray) -> str:
-        """The true medium at ``p``: ``World.medium_at`` by the polygon's half planes."""
+        """Return the true medium at ``p`` (``World.medium_at`` by the half planes)."""
         if self._inside is None or not p[2] < self._surface - 1e-9:
             return 'land'
         x, y = float(p[0]), float(p[1])
