@@ -27,6 +27,7 @@ from typing import Optional
 
 import numpy as np
 
+from .dynamic_window import _ramp
 from .dynamics import DynamicLimits
 
 #: Weight, s, of the prior "no current" against each second of evidence.
@@ -51,12 +52,10 @@ class WaterSpeed:
         """Approach ``command`` for ``dt`` seconds at the limits' acceleration / braking."""
         if self.value is None or not math.isfinite(command):
             return
-        v = self.value
         target = min(max(command, limits.min_speed), limits.max_speed)
-        faster = abs(target) >= abs(v) and target * v >= 0.0
-        rate = limits.max_accel if faster else limits.max_decel
-        step = rate * dt
-        self.value = v + max(-step, min(step, target - v))
+        # the rollouts' own surge profile (dynamic_window._ramp), one step long
+        self.value = float(_ramp(self.value, np.array([target]), limits.max_accel,
+                                 limits.max_decel, np.array([dt]))[0, 0])
 
 
 class DriftEstimator:
