@@ -210,26 +210,23 @@ class MujocoPlant:
     # ------------------------------------------------------------------ state
     def immersion(self) -> float:
         """Share of the body below the water surface, 0..1 (0 outside the water region)."""
-        if self._inside is None:
-            return 0.0
         p = self.data.xpos[self.fish]
-        x, y = float(p[0]), float(p[1])
-        for nx, ny, off in self._inside:
-            if nx * x + ny * y < off:
-                return 0.0
+        if not self._over_water(p):
+            return 0.0
         c = self.body.half_height
         s = (self._surface - (float(p[2]) - c)) / (2.0 * c)
         return 0.0 if s <= 0.0 else 1.0 if s >= 1.0 else s
 
     def _medium(self, p: np.ndarray) -> str:
         """Return the true medium at ``p`` (``World.medium_at`` by the half planes)."""
-        if self._inside is None or not p[2] < self._surface - 1e-9:
-            return 'land'
+        return 'water' if p[2] < self._surface - 1e-9 and self._over_water(p) else 'land'
+
+    def _over_water(self, p: np.ndarray) -> bool:
+        """Whether ``p`` lies inside the (convex) water polygon, seen from above."""
+        if self._inside is None:
+            return False
         x, y = float(p[0]), float(p[1])
-        for nx, ny, off in self._inside:
-            if nx * x + ny * y < off:
-                return 'land'
-        return 'water'
+        return all(nx * x + ny * y >= off for nx, ny, off in self._inside)
 
     def truth(self) -> Truth:
         """Return the current ground truth."""

@@ -68,8 +68,8 @@ def methods_of(profile: str, wanted: Optional[Tuple[str, ...]] = None) -> Tuple[
     return tuple(m for m in ms if wanted is None or m in wanted)
 
 
-def _run_world(job: Tuple) -> List[Dict]:
-    suite, family, key, steps, profiles, current, methods = job
+def _job_world(suite: str, family: str, key: int, current: float):
+    """Return the world of one job and the run's seed."""
     if suite == 'barn':
         world = barn_worlds(barn_path(), limit=None, only=key)[0]
     else:
@@ -77,7 +77,12 @@ def _run_world(job: Tuple) -> List[Dict]:
     if current:
         # across the start-goal line, to the left for even keys and the right for odd ones
         world = with_cross_current(world, current, 1 if key % 2 == 0 else -1)
-    seed = key if family == DEMO_FAMILY else 0
+    return world, key if family == DEMO_FAMILY else 0
+
+
+def _run_world(job: Tuple) -> List[Dict]:
+    suite, family, key, steps, profiles, current, methods = job
+    world, seed = _job_world(suite, family, key, current)
     planner, dynamics, detector = _configs()
     planner = dict(planner)
     planner['apf.max_iterations'] = steps          # the same step budget for every method
@@ -209,14 +214,9 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
     failed = [r for r in runs if r['method'] == 'hybrid' and not r['reached']][:gallery]
     planner, dynamics, detector = _configs()
     for r in failed:
-        key = int(r['key'])
-        world = (barn_worlds(barn_path(), only=key)[0] if r['suite'] == 'barn' else
-                 family_world(r['family'], key))
-        if r['current_mps']:
-            world = with_cross_current(world, r['current_mps'], 1 if key % 2 == 0 else -1)
+        world, seed = _job_world(r['suite'], r['family'], int(r['key']), r['current_mps'])
         res = simulate(world, 'hybrid', planner, dynamics, detector,
-                       SimulationSettings(max_time_s=300.0, profile=r['profile'],
-                                          seed=key if r['family'] == DEMO_FAMILY else 0))
+                       SimulationSettings(max_time_s=300.0, profile=r['profile'], seed=seed))
         files.append(os.path.join(out, f'failed_{r["world"]}_{r["profile"]}.png'))
         plot_run(world, res, files[-1])
     return files
