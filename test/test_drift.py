@@ -8,6 +8,7 @@ from amphibious_planner.core.dynamics import DynamicLimits
 from amphibious_planner.core.obstacles import ObstacleSet
 from amphibious_planner.core.sensor_points import robot_state
 import numpy as np
+import pytest
 
 WATER = DynamicLimits(max_speed=0.2, min_speed=0.0, max_yaw_rate=0.5, max_accel=0.2,
                       max_decel=0.3, max_yaw_accel=1.0, max_heave_speed=0.1,
@@ -155,3 +156,25 @@ def test_a_fish_in_a_cross_current_crosses_the_shore_to_the_goal(params):
                    SimulationSettings(max_time_s=200.0, profile='robot'))
     assert res.reached and res.contacts == 0, res.status
     assert res.status == 'reached'
+
+
+def test_the_planner_sees_a_head_current_while_it_swims_toward_the_goal(params):
+    # The fish swims due +x at the command (the planner's ramp), the water flows -x: only
+    # the surge residual shows it (sway is 0), so the planner must tell the estimator the
+    # command it really held, not a stop each cycle.
+    from amphibious_planner.core.config import medium_limits, planner_config
+    from amphibious_planner.core.hybrid import HybridPlanner
+    limits = medium_limits(params['dynamics'])['water']
+    planner = HybridPlanner(planner_config(params['planner']))
+    planner.set_goal(np.array([30.0, 0.0, -1.0]))
+    head = -0.04
+    pos, v = np.array([0.0, 0.0, -1.0]), 0.0
+    for k in range(300):
+        res = planner.plan(RobotState(pos.copy(), 0.0, v + head, 0.0, 0.0, 0.0), np.zeros((0, 3)),
+                           'water', limits, 0.1 * k)
+        cmd = float(res.command[0])
+        step = limits.max_accel * 0.1
+        v += max(-step, min(step, cmd - v))
+        pos = pos + np.array([0.1 * (v + head), 0.0, 0.0])
+    assert v > 0.5 * limits.max_speed, 'the fish must have been swimming'
+    assert planner.drift.velocity[0] == pytest.approx(head, abs=0.01)

@@ -368,6 +368,15 @@ class HybridPlanner:
         :param limits: the active limit set.
         :param t: time, s (for the progress monitor).
         """
+        result = self._cycle(state, cloud, medium, limits, t)
+        if medium == 'water':
+            # whatever the cycle sent, the stop of an early return included
+            self.drift.commanded(float(result.command[0]), limits)
+        return result
+
+    def _cycle(self, state: RobotState, cloud: np.ndarray, medium: str,
+               limits: DynamicLimits, t: float) -> PlanResult:
+        """Plan one cycle (see plan); the drift estimator is told the command by plan."""
         self.finish_cycle()
         cfg = self.config
         zero = np.zeros(3)
@@ -381,7 +390,6 @@ class HybridPlanner:
                 drift = self.drift.velocity
                 # the window and the rollouts work in the fins' speed through the water
                 state = replace(state, v=self.drift.through_water(state.yaw, state.v))
-            self.drift.commanded(0.0, limits)   # until a command is chosen below
         else:
             self.drift.reset()          # the ground holds the body: no current on land
         q = np.asarray(state.position, dtype=float)
@@ -453,8 +461,6 @@ class HybridPlanner:
                              arrive_radius=arrive, floor=floor,
                              floor_offset=cfg.terrain.base_height, drift=drift)
         command = clamp_command(result.command, limits, planar)
-        if not planar:
-            self.drift.commanded(float(command[0]), limits)
         if result.index < 0:
             status = BRAKING
         return PlanResult(command, status, medium, target=target,
