@@ -56,12 +56,13 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
                           '--json', '--out', str(tmp_path), '--families',
                           'goal_beside_obstacle,u_trap', '--per-family', '1', '--barn', '1',
-                          '--steps', '1500', '--profile', 'both'],
+                          '--barn-data', 'generated', '--steps', '1500', '--profile', 'both'],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     # three worlds: four methods in the ideal profile, the two with a plant in the robot one
     assert doc['runs'] == 3 * (4 + 2) and doc['profiles'] == ['robot', 'ideal']
+    assert doc['barn_source'] == 'generated'
     keys = {'family', 'method', 'profile', 'worlds', 'success_rate', 'collision_rate',
             'path_ratio_median', 'path_ratio_p90', 'time_to_goal_median_s',
             'min_clearance_m', 'contacts', 'max_penetration_m', 'odometry_error_p90_m',
@@ -83,6 +84,11 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     bad = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
                           '--families', 'volcano'], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and 'unknown families' in bad.stderr
+    bad = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
+                          '--barn-data', str(tmp_path / 'none.npz')],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and 'BARN data not found' in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
 
 
 def test_bench_plant_quick_json_shape():

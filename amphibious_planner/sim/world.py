@@ -308,6 +308,12 @@ def parse_world(text: str, source: str = '<string>', default_name: str = 'world'
             from None
     if doc is None:
         r.fail('<file>', 'empty world file')
+    return world_from_document(doc, source, default_name)
+
+
+def world_from_document(doc, source: str = '<document>', default_name: str = 'world') -> World:
+    """Validate a world already parsed into Python objects (the YAML's mapping)."""
+    r = _Reader(source)
     doc = r.mapping(doc, '', _TOP_KEYS, _REQUIRED)
 
     name = doc.get('name', default_name)

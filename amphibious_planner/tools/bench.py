@@ -70,6 +70,10 @@ def build_parser() -> ArgumentParser:
                    help='quality: worlds per family (default 50, --quick 1)')
     p.add_argument('--barn', type=int, default=None,
                    help='quality: BARN worlds (default all 250, --quick 1)')
+    p.add_argument('--barn-data', default=None,
+                   help='quality, plant: the BARN worlds, a barn_train.npz or "generated" '
+                        '(default: $AMPHIBIOUS_BARN, else shared/benchmarks/barn/ beside '
+                        'the checkout, else generated)')
     p.add_argument('--steps', type=int, default=None,
                    help='quality: step budget per run, 0.1 s each (default 3000)')
     p.add_argument('--families', default=None,
@@ -323,16 +327,17 @@ def quality(args) -> Dict:
                     ('--workers', args.workers)):
         if v < (1 if name in ('--steps', '--workers') else 0):
             fail('bench', UsageError(f'{name} must be positive'))
-    if barn:
-        from .bench_worlds import barn_path
-        if not os.path.exists(barn_path()):
-            fail('bench', UsageError(f'BARN data not found at {barn_path()} (the copy of '
-                                     'shared/ next to the checkout, or set AMPHIBIOUS_BARN; '
-                                     '--barn 0 skips BARN)'))
+    from .bench_worlds import find_barn_data, GENERATED_BARN
+    try:
+        barn_data = find_barn_data(args.barn_data)
+    except FileNotFoundError as e:
+        fail('bench', UsageError(f'{e} (--barn-data or AMPHIBIOUS_BARN: a barn_train.npz, '
+                                 'or "generated" for the project\'s own BARN-style worlds)'))
     profiles = ('robot', 'ideal') if args.profile == 'both' else (args.profile,)
     runs = run_quality(per, barn, steps, args.workers, families,
                        progress=lambda i, n, w: _progress(i, n, w, False),
-                       profiles=profiles, current=args.current, methods=methods)
+                       profiles=profiles, current=args.current, methods=methods,
+                       barn_data=barn_data)
     summary = summarise(runs)
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, 'quality_runs.csv')
@@ -340,7 +345,8 @@ def quality(args) -> Dict:
         w = csv.DictWriter(f, fieldnames=list(runs[0].keys()))
         w.writeheader()
         w.writerows(runs)
-    files = [csv_path] + plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4)
+    files = [csv_path] + plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4,
+                                      barn_data=barn_data)
 
     def pick(family, method, key, profile):
         return next((s[key] for s in summary if s['family'] == family and
@@ -368,6 +374,7 @@ def quality(args) -> Dict:
                 'u_trap', 'traditional_apf', 'success_rate', profile)
     return {'summary': summary, 'runs': len(runs), 'figures': figs, 'files': files,
             'per_family': per, 'barn_worlds': barn, 'steps': steps,
+            'barn_source': barn_data or GENERATED_BARN,
             'families': list(families), 'profiles': list(profiles)}
 
 
@@ -458,7 +465,13 @@ def _run_suite(suite: str, args) -> Dict:
         printer = _print_loop
     elif suite == 'plant':
         from .bench_plant import run_plant
-        result = run_plant(args.quick, lambda i, n, label: _progress(i, n, label, False))
+        from .bench_worlds import find_barn_data
+        try:
+            barn_data = find_barn_data(args.barn_data)
+        except FileNotFoundError as e:
+            fail('bench', UsageError(str(e)))
+        result = run_plant(args.quick, lambda i, n, label: _progress(i, n, label, False),
+                           barn_data)
         result['files'] = []
         printer = _print_plant
     else:

@@ -8,9 +8,9 @@ Plant + sensors: per world, the MuJoCo fish is driven for ``seconds`` of simulat
 a scripted command (surge with a slow weave, heave under water) at the 10 Hz control rate,
 with odometry at 50 Hz and the lidar and the sonar at 10 Hz each, as ``simulate --profile
 robot`` runs them; the real-time factor is simulated over wall time on this one process.
-The sensor step: one 720-beam lidar sweep in a BARN world and one 2 048-beam sonar ping in
-an underwater forest, turned into planner input (mounts, terrain filter) and planned on,
-timed per cycle.
+The sensor step: one 720-beam lidar sweep in the first BARN world (real or generated)
+and one 2 048-beam sonar ping in an underwater forest, turned into planner input (mounts,
+terrain filter) and planned on, timed per cycle.
 """
 
 import math
@@ -19,7 +19,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from .bench_worlds import barn_path, barn_worlds, generate
+from .bench_worlds import barn_keys, barn_world, generate
 from ..core.config import load_section, medium_limits, planner_config
 from ..core.hybrid import HybridPlanner
 from ..resources import config_path, world_path
@@ -27,12 +27,13 @@ from ..sim.profiles import RobotRig
 from ..sim.world import load_world
 
 
+def _barn(barn: Optional[str]):
+    return barn_world(barn, barn_keys(barn, 1)[0])
+
+
 def _worlds(barn: Optional[str]) -> List:
-    worlds = [load_world(world_path('amphibious_demo')), generate('underwater_forest', 0),
-              generate('shore_crossing', 0), generate('cluttered_forest', 0)]
-    if barn:
-        worlds.append(barn_worlds(barn, limit=1)[0])
-    return worlds
+    return [load_world(world_path('amphibious_demo')), generate('underwater_forest', 0),
+            generate('shore_crossing', 0), generate('cluttered_forest', 0), _barn(barn)]
 
 
 def _script(t: float, wet: bool) -> np.ndarray:
@@ -74,7 +75,7 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
     values = load_section(config_path('planner.yaml'), 'planner')
     cfg = planner_config(values)
     limits = medium_limits(load_section(config_path('dynamics.yaml'), 'dynamics_server'))
-    land_world = barn_worlds(barn, limit=1)[0] if barn else generate('cluttered_forest', 0)
+    land_world = _barn(barn)
     cases = (('land', land_world, 'lidar'), ('water', generate('underwater_forest', 0), 'sonar'))
     rows = []
     for medium, world, sensor in cases:
@@ -114,11 +115,12 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
     return rows
 
 
-def run_plant(quick: bool, progress: Callable) -> Dict:
-    """Run the plant suite; return its JSON-ready result."""
-    import os
-    barn = barn_path()
-    barn = barn if os.path.exists(barn) else None
+def run_plant(quick: bool, progress: Callable, barn: Optional[str] = None) -> Dict:
+    """
+    Run the plant suite; return its JSON-ready result.
+
+    :param barn: the BARN file, or None for the generated BARN worlds.
+    """
     speed = plant_speed(20.0 if quick else 60.0, progress, barn)
     step = sensor_step(50 if quick else 300, barn)
     return {'plant': speed, 'sensor_step': step,

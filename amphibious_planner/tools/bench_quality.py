@@ -17,7 +17,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .bench_worlds import (barn_path, barn_worlds, DEMO_FAMILY, FAMILIES, family_world,
+from .bench_worlds import (barn_keys, barn_world, DEMO_FAMILY, FAMILIES, family_world,
                            with_cross_current)
 from .shortest_path import shortest_path_length
 from ..core.config import load_section
@@ -68,10 +68,11 @@ def methods_of(profile: str, wanted: Optional[Tuple[str, ...]] = None) -> Tuple[
     return tuple(m for m in ms if wanted is None or m in wanted)
 
 
-def _job_world(suite: str, family: str, key: int, current: float):
+def _job_world(suite: str, family: str, key: int, current: float,
+               barn_data: Optional[str] = None):
     """Return the world of one job and the run's seed."""
     if suite == 'barn':
-        world = barn_worlds(barn_path(), limit=None, only=key)[0]
+        world = barn_world(barn_data, key)
     else:
         world = family_world(family, key)
     if current:
@@ -81,8 +82,8 @@ def _job_world(suite: str, family: str, key: int, current: float):
 
 
 def _run_world(job: Tuple) -> List[Dict]:
-    suite, family, key, steps, profiles, current, methods = job
-    world, seed = _job_world(suite, family, key, current)
+    suite, family, key, steps, profiles, current, methods, barn_data = job
+    world, seed = _job_world(suite, family, key, current, barn_data)
     planner, dynamics, detector = _configs()
     planner = dict(planner)
     planner['apf.max_iterations'] = steps          # the same step budget for every method
@@ -109,28 +110,31 @@ def _run_world(job: Tuple) -> List[Dict]:
 
 def jobs(per_family: int, barn: int, steps: int, families=FAMILIES, seed: int = 0,
          profiles: Tuple[str, ...] = ('robot',), current: float = 0.0,
-         methods: Optional[Tuple[str, ...]] = None) -> List[Tuple]:
+         methods: Optional[Tuple[str, ...]] = None,
+         barn_data: Optional[str] = None) -> List[Tuple]:
     """
-    Return the list of (suite, family, key, step budget, profiles, current, methods).
+    Return the list of (suite, family, key, step budget, profiles, current, methods, BARN).
 
     ``current`` (m/s): every world's water flows across its start-goal line at this speed.
     ``methods``: run only these (default: every method the profile has).
+    ``barn_data``: the BARN file, or None for the generated worlds (:func:`find_barn_data`).
     """
-    out = [('family', f, seed * 1000 + i, steps, profiles, current, methods)
+    out = [('family', f, seed * 1000 + i, steps, profiles, current, methods, None)
            for f in families for i in range(per_family)]
     if barn:
-        ids = [int(i) for i in np.load(barn_path())['world_ids']]
-        out += [('barn', 'barn', i, steps, profiles, current, methods) for i in ids[:barn]]
+        out += [('barn', 'barn', i, steps, profiles, current, methods, barn_data)
+                for i in barn_keys(barn_data, barn)]
     return out
 
 
 def run_quality(per_family: int, barn: int, steps: int, workers: int,
                 families=FAMILIES, progress=None,
                 profiles: Tuple[str, ...] = ('robot',), current: float = 0.0,
-                methods: Optional[Tuple[str, ...]] = None) -> List[Dict]:
+                methods: Optional[Tuple[str, ...]] = None,
+                barn_data: Optional[str] = None) -> List[Dict]:
     """Run every job on a pool; return the flat list of runs."""
     todo = jobs(per_family, barn, steps, families, profiles=profiles, current=current,
-                methods=methods)
+                methods=methods, barn_data=barn_data)
     runs: List[Dict] = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, rows in enumerate(pool.map(_run_world, todo, chunksize=1)):
@@ -170,7 +174,8 @@ def summarise(runs: List[Dict]) -> List[Dict]:
     return out
 
 
-def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int = 4) -> List[str]:
+def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int = 4,
+                 barn_data: Optional[str] = None) -> List[str]:
     """Success bars, path-ratio boxes and a gallery of failed hybrid runs, per profile."""
     import matplotlib
     matplotlib.use('Agg')
@@ -214,7 +219,8 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
     failed = [r for r in runs if r['method'] == 'hybrid' and not r['reached']][:gallery]
     planner, dynamics, detector = _configs()
     for r in failed:
-        world, seed = _job_world(r['suite'], r['family'], int(r['key']), r['current_mps'])
+        world, seed = _job_world(r['suite'], r['family'], int(r['key']), r['current_mps'],
+                                 barn_data)
         res = simulate(world, 'hybrid', planner, dynamics, detector,
                        SimulationSettings(max_time_s=300.0, profile=r['profile'], seed=seed))
         files.append(os.path.join(out, f'failed_{r["world"]}_{r["profile"]}.png'))

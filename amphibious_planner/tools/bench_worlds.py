@@ -5,7 +5,8 @@ Families (``generate(family, seed)``): goal beside an obstacle, obstacle on the 
 line, symmetric pair, U-shaped trap, narrow gap, cluttered forest (2-D land), underwater
 forest (3-D) and shore crossing (land start, water goal, obstacles on both sides).  Every
 world is validated by the same loader as a world file.  BARN worlds are read from
-``../shared/benchmarks/barn/barn_train.npz`` (never copied into the repository).
+``../shared/benchmarks/barn/barn_train.npz`` (never copied into the repository) when it is
+there or named, and otherwise generated (:mod:`barn_generator`).
 """
 
 from dataclasses import replace
@@ -14,9 +15,8 @@ import os
 from typing import Dict, List, Optional
 
 import numpy as np
-import yaml
 
-from ..sim.world import parse_world, World, WorldError
+from ..sim.world import World, world_from_document, WorldError
 
 FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
             'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing')
@@ -127,7 +127,7 @@ def generate(family: str, seed: int) -> World:
         rng = np.random.default_rng([seed, attempt, FAMILIES.index(family)])
         doc = _doc(family, seed, rng)
         try:
-            return parse_world(yaml.safe_dump(doc), source=f'{doc["name"]}.yaml')
+            return world_from_document(doc, source=f'{doc["name"]}.yaml')
         except WorldError:
             continue
     raise RuntimeError(f'no valid {family} world for seed {seed}')
@@ -159,18 +159,47 @@ def with_cross_current(world: World, speed: float, side: int = 1) -> World:
     return replace(world, water=replace(world.water, current=current))
 
 
-def barn_path(default: Optional[str] = None) -> str:
-    """Locate ``barn_train.npz``: $AMPHIBIOUS_BARN, or ../shared next to the checkout."""
-    env = os.environ.get('AMPHIBIOUS_BARN')
-    if env:
-        return env
+GENERATED_BARN = 'generated'
+
+
+def find_barn_data(explicit: Optional[str] = None) -> Optional[str]:
+    """
+    Choose the BARN worlds: a path to ``barn_train.npz``, or None for the generated set.
+
+    ``explicit`` (``bench --barn-data``) wins: a path, or ``generated``.  Then
+    ``$AMPHIBIOUS_BARN``; then ``shared/benchmarks/barn/barn_train.npz`` beside the
+    checkout; without any, the project's own generated worlds (:mod:`barn_generator`).
+    A path given that does not exist is an error (FileNotFoundError), never a fallback.
+    """
+    for given in (explicit, os.environ.get('AMPHIBIOUS_BARN')):
+        if given:
+            if given == GENERATED_BARN:
+                return None
+            if not os.path.isfile(given):
+                raise FileNotFoundError(f'BARN data not found at {given}')
+            return given
     here = os.path.dirname(os.path.abspath(__file__))
     for up in range(2, 6):
         base = os.path.join(here, *(['..'] * up))
         cand = os.path.join(base, 'shared', 'benchmarks', 'barn', 'barn_train.npz')
         if os.path.exists(cand):
             return os.path.normpath(cand)
-    return default or 'barn_train.npz'
+    return None
+
+
+def barn_keys(data: Optional[str], count: int) -> List[int]:
+    """Return the first ``count`` keys of the BARN set: world numbers, or generated indices."""
+    if data is None:
+        return list(range(count))
+    return [int(i) for i in np.load(data)['world_ids'][:count]]
+
+
+def barn_world(data: Optional[str], key: int) -> World:
+    """Return one BARN world by its key (see :func:`barn_keys`)."""
+    if data is None:
+        from .barn_generator import generated_barn_world
+        return generated_barn_world(key)
+    return barn_worlds(data, only=key)[0]
 
 
 def barn_worlds(path: str, limit: Optional[int] = None,
@@ -196,7 +225,7 @@ def barn_worlds(path: str, limit: Optional[int] = None,
                               'radius': r} for x, y in obs],
                'bounds': {'min': [-6.0, -1.0, -0.5], 'max': [1.5, 15.5, 0.5]}}
         try:
-            out.append(parse_world(yaml.safe_dump(doc), source=f'barn_{int(i):03d}'))
+            out.append(world_from_document(doc, source=f'barn_{int(i):03d}'))
         except WorldError:
             continue            # a start or goal the fish (r = 0.3) cannot stand on
     return out
