@@ -44,12 +44,37 @@ def ros_env(domain: int) -> Dict[str, str]:
     return env
 
 
+def _ament_executable(name: str) -> Optional[str]:
+    """Find ``lib/amphibious_planner/<name>`` through the ament index (an install space)."""
+    try:
+        from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+    except ImportError:
+        prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+        prefixes = [p for p in prefixes if os.path.exists(os.path.join(
+            p, 'share', 'ament_index', 'resource_index', 'packages', 'amphibious_planner'))]
+    else:
+        try:
+            prefixes = [get_package_prefix('amphibious_planner')]
+        except (PackageNotFoundError, ValueError):
+            prefixes = []
+    for prefix in prefixes:
+        path = os.path.join(prefix, 'lib', 'amphibious_planner', name)
+        if os.access(path, os.X_OK):
+            return path
+    return None
+
+
 def executable(name: str) -> str:
-    """Return the installed console script ``name`` next to this interpreter."""
+    """
+    Return the console script ``name``.
+
+    Beside this interpreter (a venv), in the ament index's ``lib/amphibious_planner``
+    (``colcon test`` from an install space), or on PATH, in that order.
+    """
     path = os.path.join(os.path.dirname(sys.executable), name)
     if os.path.exists(path):
         return path
-    found = shutil.which(name)
+    found = _ament_executable(name) or shutil.which(name)
     assert found, f'executable {name} is not installed'
     return found
 

@@ -75,3 +75,15 @@ def test_installed_executable_starts_a_node_on_the_graph(install, tmp_path):
         codes = procs.kill_all()
         ros.close()
     assert codes['fish_sim'] in (0, -2)
+
+
+def test_the_harness_finds_the_install_spaces_executables_through_the_ament_index(install):
+    # as under `colcon test`: nothing of the package beside the interpreter or on PATH
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(install), PATH='/usr/bin:/bin')
+    code = ('import sys; sys.path.insert(0, sys.argv[1]); import ros_harness as h; '
+            'print(h._ament_executable("planner")); print(h._ament_executable("nothing"))')
+    out = subprocess.run([sys.executable, '-c', code, os.path.join(ROOT, 'test')], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == [str(install / 'lib' / 'amphibious_planner' / 'planner'),
+                                       'None']
