@@ -8,7 +8,7 @@ planner status, diagnostics and the simulator's ground truth.
 
 import time
 
-from amphibious_planner.nodes import qos
+from amphibious_planner.nodes import diagnostics, qos
 from amphibious_planner.resources import config_path, world_path
 from amphibious_planner.sim.world import load_world
 from amphibious_planner.tools.bringup import profile_arguments
@@ -46,7 +46,7 @@ class Recorder:
         n.create_subscription(String, 'medium', lambda m: self.media.append(m.data),
                               qos.LATCHED)
         n.create_subscription(String, 'planner/status', self._on_status, 10)
-        n.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 50)
+        n.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diag, 50)
         n.create_subscription(Odometry, 'odom', lambda m: self.odom_t.append(self.now()),
                               qos.SENSOR)
         n.create_subscription(ParameterEvent, '/parameter_events', self._on_params,
@@ -72,6 +72,8 @@ class Recorder:
 
     def _on_diag(self, m: DiagnosticArray):
         for st in m.status:
+            if not diagnostics.in_namespace(st.name, self.ns):
+                continue
             if st.name.endswith('ground_truth'):
                 self.truth = {kv.key: kv.value for kv in st.values}
             key = st.name.rsplit(': ', 1)[-1]

@@ -112,6 +112,8 @@ def test_namespaced_bringup_reaches_goal(tmp_path):
     assert summary['medium_switches'] == 1 and summary['contacts'] == 0
     assert summary['profile'] == 'robot' and summary['goal_error_m'] <= 0.2
     assert set(summary['exit_codes'].values()) == {0}
+    # the ground truth came over the absolute /diagnostics, kept for this namespace
+    assert summary['min_clearance_m'] is not None and summary['min_clearance_m'] > 0.0
     # the nodes really were under /fish1 (rclpy names their loggers ns.node)
     for node in ('planner', 'fish_sim', 'environment_detector'):
         assert f'[fish1.{node}]' in out.stderr, node

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from . import qos
+from . import diagnostics, qos
 from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
@@ -60,7 +60,7 @@ class DynamicsServer(Node):
         self._blender = LimitBlender(medium_limits(values), values['transition_steps'])
         self._medium = 'unknown'
         self.rejected = 0
-        self._diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._diag = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self._publish_active()
         self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
         self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_timer)

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import String
 
-from . import qos
+from . import diagnostics, qos
 from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import detector_params
@@ -42,7 +42,7 @@ class EnvironmentDetector(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._pub = self.create_publisher(String, 'medium', qos.LATCHED)
-        self._diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._diag = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.create_subscription(FluidPressure, 'pressure', self._on_pressure, qos.SENSOR)
         self._last_rx = None
         self._last_pressure = float('nan')

@@ -34,7 +34,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2
 
-from . import qos
+from . import diagnostics, qos
 from .conversions import (body_to_odom, points_to_cloud, points_to_scan, pose_to_odom,
                           sec_to_stamp)
 from .entry import run
@@ -144,7 +144,7 @@ class FishSim(Node):
         self._obstacles = self.create_publisher(PointCloud2, 'obstacles', qos.SENSOR)
         self._scan = self.create_publisher(LaserScan, 'scan', qos.SENSOR) \
             if profile == 'robot' else None
-        self._diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._diag = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, qos.COMMAND)
         self._timer = None
         self._start_timer()

@@ -44,7 +44,7 @@ try:                            # on a robot with apt-installed ROS; not on PyPI
 except ImportError:             # pragma: no cover - depends on the installation
     tf2_ros = None
 
-from . import qos
+from . import diagnostics, qos
 from .conversions import (cloud_to_points, command_to_twist, goal_to_array,
                           odom_to_state, Rejected, rollout_to_path, scan_to_points)
 from .entry import run
@@ -218,7 +218,7 @@ class Planner(Node):
         self._plan = self.create_publisher(Path, 'planner/plan', 10)
         self._markers = self.create_publisher(MarkerArray, 'planner/markers', 10)
         self._status_pub = self.create_publisher(String, 'planner/status', 10)
-        self._diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._diag = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos.SENSOR)
         self.create_subscription(PointCloud2, 'obstacles', self._on_cloud, qos.SENSOR)
         self.create_subscription(LaserScan, 'scan', self._on_scan, qos.SENSOR)

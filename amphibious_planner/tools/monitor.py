@@ -19,7 +19,7 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from ..nodes import qos
+from ..nodes import diagnostics, qos
 from ..sim.loop import SimulationResult
 from ..sim.world import World
 
@@ -50,7 +50,7 @@ class Monitor(Node):
         self.create_subscription(Odometry, 'fish_sim/ground_truth', self._on_truth, 10)
         self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
         self.create_subscription(String, 'planner/status', self._on_status, 10)
-        self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 50)
+        self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diag, 50)
 
     def send_goal_if_due(self) -> None:
         """Send the world's goal once a second until the planner has it."""
@@ -93,6 +93,8 @@ class Monitor(Node):
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
+            if not diagnostics.in_namespace(st.name, self.get_namespace()):
+                continue                # another robot's, on the shared /diagnostics
             values = {kv.key: kv.value for kv in st.values}
             if st.name.endswith('ground_truth'):
                 self.min_clearance = min(self.min_clearance,
