@@ -186,6 +186,31 @@ def test_planner_parameter_validation(ros):
     assert node.set_parameters([mount])[0].successful and node._frames.known('sonar')
 
 
+def test_an_integer_is_taken_for_a_double_parameter_at_start_and_over_the_service(ros):
+    import rclpy
+    from rclpy.parameter_client import AsyncParameterClient
+    # as `k_att: 20` in a YAML file and `ros2 param set /planner apf.k_att 30`
+    node = ros.add(Planner(context=ros.context, parameter_overrides=[
+        Parameter('apf.k_att', Parameter.Type.INTEGER, 20)]))
+    k = node.get_parameter('apf.k_att')
+    assert k.type_ == Parameter.Type.DOUBLE and k.value == 20.0
+    assert node._config.apf.k_att == 20.0
+    probe = ros.add(rclpy.create_node('param_probe', context=ros.context))
+    client = AsyncParameterClient(probe, node.get_fully_qualified_name())
+    assert client.wait_for_services(timeout_sec=10.0)
+    for value, ok in ((30, True), (10 ** 6, False)):
+        future = client.set_parameters([Parameter('apf.k_att', Parameter.Type.INTEGER, value)])
+        assert ros.spin_until(future.done, timeout=10.0)
+        result = future.result().results[0]
+        assert result.successful is ok, result.reason
+    assert 'out of range' in result.reason
+    k = node.get_parameter('apf.k_att')
+    assert k.type_ == Parameter.Type.DOUBLE and k.value == 30.0 == node._config.apf.k_att
+    # an integer parameter still wants an integer
+    r = node.set_parameters([Parameter('dwa.v_samples', Parameter.Type.DOUBLE, 9.0)])[0]
+    assert not r.successful
+
+
 def test_detector_rejects_inverted_band(ros):
     det = ros.add(EnvironmentDetector(context=ros.context))
     r = det.set_parameters([Parameter('exit_water_depth', Parameter.Type.DOUBLE, 0.5)])[0]
@@ -309,6 +334,7 @@ def ros_node_wall(ros, name):
 
 @pytest.mark.parametrize('name,value,words', [
     ('planner', 'dwa.horizon_s:=-3.0', 'out of range'),
+    ('planner', 'dwa.horizon_s:=-3', 'out of range'),
     ('planner', 'dwa.horizon_s:=abc', 'expecting type'),
     ('planner', "sensor_transforms:=['lidar_link 0 0 inf 0 0 0']", 'must be finite'),
     ('fish_sim', 'profile:=realistic', "profile 'realistic' is not one of"),
@@ -364,3 +390,16 @@ def test_scan_in_a_mounted_sensor_frame_is_placed_by_its_transform(ros, mount_ya
     scan.header.frame_id = 'camera_link'
     plan._on_scan(scan)
     assert plan.rejected['scan'] == 1
+
+
+def test_diagnostics_are_absolute_and_a_status_tells_its_robot():
+    from amphibious_planner.nodes import diagnostics
+    assert diagnostics.TOPIC == '/diagnostics'
+    assert diagnostics.namespace_of('/fish1/planner: planner') == '/fish1'
+    assert diagnostics.namespace_of('/planner: planner') == ''
+    assert diagnostics.namespace_of('/a/b/fish_sim: ground_truth') == '/a/b'
+    assert diagnostics.in_namespace('/fish1/planner: planner', 'fish1')
+    assert diagnostics.in_namespace('/fish1/planner: planner', '/fish1/')
+    assert not diagnostics.in_namespace('/fish1/planner: planner', '')
+    assert not diagnostics.in_namespace('/fish10/planner: planner', '/fish1')
+    assert diagnostics.in_namespace('/planner: planner', '/')
