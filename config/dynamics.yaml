@@ -1,5 +1,7 @@
 # Per-medium dynamic limits for the dynamics_server (and the offline tools).
 # Speeds and yaw rates: paper Table 1. Accelerations: README "Dynamics" (a = v_max^2 / lambda).
+# active.* are the server's output (the blended set in force), not settable here.
+# Generated from amphibious_planner/core/parameters.py: python -m amphibious_planner.core.parameters --write config
 /**:
   ros__parameters:
     land:
@@ -38,3 +40,5 @@
       max_heave_accel: 0.1
     # Control periods over which the active limits blend to the new medium (paper section 5.2 compares 0 and 20). [0 .. 100000]
     transition_steps: 20
+    # Blend step rate, Hz: one transition step per control period. [0.5 .. 200] (read only: set at start-up)
+    control_rate: 10.0

@@ -1,4 +1,5 @@
 # Pressure-to-medium detection: hysteresis band in metres of water, debounce and filter.
+# Generated from amphibious_planner/core/parameters.py: python -m amphibious_planner.core.parameters --write config
 /**:
   ros__parameters:
     # Pressure at the water surface, Pa (0 in calibrate mode means: measure it). [50000 .. 150000]
@@ -15,3 +16,7 @@
     filter_tau_s: 0.2
     # Running median over this many readings before the low-pass: removes isolated spikes (1 = off). [1 .. 101]
     median_window: 5
+    # No pressure reading for this long raises a WARN (the medium is kept), s. [0.05 .. 60]
+    stale_timeout: 1.0
+    # Diagnostics publishing rate, Hz. [0.1 .. 50] (read only: set at start-up)
+    diagnostics_rate: 1.0

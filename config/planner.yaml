@@ -1,6 +1,7 @@
 # Planner parameters (ros2 run amphibious_planner planner --ros-args --params-file ...).
 # The offline tools (simulate, paper) load this same file. Ranges are enforced.
 # Defaults follow the paper (Table 2) where it gives a value; README explains the rest.
+# Generated from amphibious_planner/core/parameters.py: python -m amphibious_planner.core.parameters --write config
 /**:
   ros__parameters:
     apf:
@@ -84,7 +85,7 @@
       resolution: 0.1
       # Extra cost w of cells near obstacles: 1 + w (1 - c/rho0)^2 at clearance c < rho0. [0 .. 1000]
       cost_weight: 2.0
-      # The wavefront plans over obstacles seen within this time (0: only the current cloud); the dynamic window always uses the current cloud only, s. [0 .. 3600]
+      # The wavefront plans over obstacles seen within this time (0: only the current cloud); with dwa.remember_obstacles the window checks them too, s. [0 .. 3600]
       memory_s: 60.0
       # Cells along the previous path cost this fraction less, so that near-equal routes around an obstacle do not flip from cycle to cycle. [0 .. 0.9]
       hysteresis: 0.25
@@ -92,7 +93,24 @@
       replan_period: 0.5
       # Under water the wavefront plans in the horizontal plane over the obstacle points within this height of the robot (it keeps its depth control to the field); 0 = the paper's 3-D force alone under water, m. [0 .. 10]
       water_slice: 0.4
-    # Control loop rate, Hz. [0.5 .. 200]
+    terrain:
+      # Height of base_link above the ground when the robot stands on it (its half height), m: the ground plane on land lies this far below it along the body z axis, and rollouts under water stay this far above the seen bottom. [0 .. 2]
+      base_height: 0.064
+      # On land, sensor returns lower than this above the ground plane under the robot are ground, not obstacles, m. [0 .. 2]
+      min_obstacle_height: 0.05
+      # Under water, sonar returns are binned into columns this wide to find the bottom, m. [0.05 .. 2]
+      floor_cell: 0.25
+      # Steepest bottom (rise over run) taken for floor; steeper surfaces are obstacles. [0 .. 10]
+      floor_max_slope: 0.7
+      # Height noise allowed between neighbouring floor columns on top of the slope, m. [0 .. 1]
+      floor_noise: 0.05
+      # Returns up to this high above a floor column's lowest are the floor, m. [0 .. 2]
+      floor_band: 0.15
+      # Smallest gentle patch taken for the bottom, m^2 (the top or the front of an obstacle is smaller; a sonar ping sees tens of square metres of bottom). [0 .. 100]
+      floor_min_area: 2.0
+      # Floor heights are remembered this long, s. [0 .. 3600]
+      floor_memory_s: 60.0
+    # Control loop rate, Hz. [0.5 .. 200] (read only: set at start-up)
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]
     robot_radius: 0.3
@@ -106,3 +124,21 @@
     unreachable_after_s: 5.0
     # No 0.1 m gain toward the goal for this long: goal_unreachable, s. [1 .. 86400]
     no_progress_timeout_s: 300.0
+    # Odometry frame: the planning frame. (read only: set at start-up)
+    odom_frame: 'odom'
+    # Body frame; body-frame clouds and scans are transformed with the latest odometry pose. (read only: set at start-up)
+    base_frame: 'base_link'
+    # Sensor mounts for data in a sensor's own frame: "<frame_id> x y z roll pitch yaw" (m, rad, parent base_link).  Such data are raw: the ground (land) and the bottom (water) are taken out of them.  With tf2 (an apt-installed ROS) other frames are looked up as well.
+    # sensor_transforms: ['<entry>', ...]  (empty by default)
+    # Name of the dynamics server node (relative names resolve in this node's namespace). (read only: set at start-up)
+    dynamics_server: 'dynamics_server'
+    # Odometry older than this stops the robot at the next control period (0.25 s = 2.5 periods at 10 Hz: one late message is tolerated, two are not), s. [0.01 .. 60]
+    odom_timeout: 0.25
+    # Obstacle data older than this stops the robot when expect_obstacles, s. [0.01 .. 60]
+    obstacle_timeout: 1.0
+    # True: no fresh obstacle cloud or scan means stop (never drive blind).
+    expect_obstacles: true
+    # Publish planner/markers every cycle.
+    publish_markers: true
+    # True: each odometry message runs one cycle at once (odometry-to-command latency = compute time; odometry faster than control_rate is thinned to that rate, and a late message followed by an on-time one runs both), the timer only stops the robot when odometry is stale.  False: cycles run on the control_rate timer. (read only: set at start-up)
+    cycle_on_odometry: true

@@ -13,7 +13,8 @@ from .hybrid import PlannerConfig
 from .improved_field import ApfParams
 from .medium_detector import DetectorParams
 from .navigation_field import GuideParams
-from .parameters import build, load_params_file, resolve, SPECS_BY_SECTION
+from .parameters import (build, FILE_SPECS_BY_SECTION, load_params_file, resolve,
+                         SPECS_BY_SECTION)
 from .terrain import TerrainParams
 
 
@@ -62,4 +63,7 @@ def load_section(path: Optional[str], section: str, strict: bool = True) -> Dict
     """
     specs = SPECS_BY_SECTION[section]
     values = load_params_file(path) if path else {}
-    return resolve(specs, values, path or '<defaults>', strict=strict)
+    # the node-only parameters a file may hold are checked too, then left to the node
+    checked = resolve(FILE_SPECS_BY_SECTION[section], values, path or '<defaults>',
+                      strict=strict)
+    return {s.name: checked[s.name] for s in specs}

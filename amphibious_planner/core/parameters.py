@@ -292,10 +292,88 @@ DETECTOR_SPECS: Tuple[ParamSpec, ...] = (
        'spikes (1 = off).'),
 )
 
+# ------------------------------------------------------- node-only (ROS) parameters
+#: The planner node's own parameters beside the planner's (frames, timeouts, switches).
+PLANNER_NODE_SPECS: Tuple[ParamSpec, ...] = (
+    string_spec('odom_frame', 'odom', 'Odometry frame: the planning frame.', read_only=True),
+    string_spec('base_frame', 'base_link', 'Body frame; body-frame clouds and scans are '
+                'transformed with the latest odometry pose.', read_only=True),
+    strings_spec('sensor_transforms', [],
+                 'Sensor mounts for data in a sensor\'s own frame: "<frame_id> x y z roll '
+                 'pitch yaw" (m, rad, parent base_link).  Such data are raw: the ground '
+                 '(land) and the bottom (water) are taken out of them.  With tf2 (an '
+                 'apt-installed ROS) other frames are looked up as well.'),
+    string_spec('dynamics_server', 'dynamics_server',
+                'Name of the dynamics server node (relative names resolve in this '
+                "node's namespace).", read_only=True),
+    float_spec('odom_timeout', 0.25, 0.01, 60.0,
+               'Odometry older than this stops the robot at the next control period (0.25 s '
+               '= 2.5 periods at 10 Hz: one late message is tolerated, two are not), s.'),
+    float_spec('obstacle_timeout', 1.0, 0.01, 60.0,
+               'Obstacle data older than this stops the robot when expect_obstacles, s.'),
+    bool_spec('expect_obstacles', True,
+              'True: no fresh obstacle cloud or scan means stop (never drive blind).'),
+    bool_spec('publish_markers', True, 'Publish planner/markers every cycle.'),
+    bool_spec('cycle_on_odometry', True,
+              'True: each odometry message runs one cycle at once (odometry-to-command '
+              'latency = compute time; odometry faster than control_rate is thinned to '
+              'that rate, and a late message followed by an on-time one runs both), '
+              'the timer only stops the robot when odometry is stale.  False: cycles run '
+              'on the control_rate timer.', read_only=True),
+)
+
+#: The dynamics server's own parameter beside the limit sets.
+DYNAMICS_NODE_SPECS: Tuple[ParamSpec, ...] = (
+    float_spec('control_rate', 10.0, 0.5, 200.0,
+               'Blend step rate, Hz: one transition step per control period.',
+               read_only=True),
+)
+
+#: The set in force, written by the dynamics server only (not in a parameter file).
+ACTIVE_SPECS: Tuple[ParamSpec, ...] = limit_specs('active') + (
+    string_spec('active.medium', 'unknown',
+                'Medium the active set belongs to or is blending to (set by the server).'),
+    float_spec('active.blend_progress', 1.0, 0.0, 1.0,
+               'Fraction of the current transition done, 1 when settled (set by the server).'),
+)
+
+#: The environment detector's own parameters beside the detector's.
+DETECTOR_NODE_SPECS: Tuple[ParamSpec, ...] = (
+    float_spec('stale_timeout', 1.0, 0.05, 60.0,
+               'No pressure reading for this long raises a WARN (the medium is kept), s.'),
+    float_spec('diagnostics_rate', 1.0, 0.1, 50.0, 'Diagnostics publishing rate, Hz.',
+               read_only=True),
+)
+
+#: What the offline tools plan with, per parameter-file section.
 SPECS_BY_SECTION = {
     'planner': PLANNER_SPECS,
     'dynamics_server': DYNAMICS_SPECS,
     'environment_detector': DETECTOR_SPECS,
+}
+
+#: Everything a parameter file may set, per section: the node's whole declared set but
+#: what the node itself writes (``active.*``).
+FILE_SPECS_BY_SECTION = {
+    'planner': PLANNER_SPECS + PLANNER_NODE_SPECS,
+    'dynamics_server': DYNAMICS_SPECS + DYNAMICS_NODE_SPECS,
+    'environment_detector': DETECTOR_SPECS + DETECTOR_NODE_SPECS,
+}
+
+#: Each parameter file's name and opening comment.
+PARAMETER_FILES = {
+    'planner': ('planner.yaml', (
+        'Planner parameters (ros2 run amphibious_planner planner --ros-args --params-file ...).',
+        'The offline tools (simulate, paper) load this same file. Ranges are enforced.',
+        'Defaults follow the paper (Table 2) where it gives a value; README explains the rest.')),
+    'dynamics_server': ('dynamics.yaml', (
+        'Per-medium dynamic limits for the dynamics_server (and the offline tools).',
+        'Speeds and yaw rates: paper Table 1. Accelerations: README "Dynamics" '
+        '(a = v_max^2 / lambda).',
+        'active.* are the server\'s output (the blended set in force), not settable here.')),
+    'environment_detector': ('environment_detector.yaml', (
+        'Pressure-to-medium detection: hysteresis band in metres of water, debounce and '
+        'filter.',)),
 }
 
 
@@ -374,3 +452,67 @@ def build(cls, values: Mapping[str, Any], prefix: str = ''):
     """Construct the frozen dataclass ``cls`` from ``values[prefix + field]``."""
     return cls(**{f.name: values[prefix + f.name] for f in fields(cls)
                   if prefix + f.name in values})
+
+def _yaml_scalar(spec: ParamSpec, value: Any) -> str:
+    if spec.kind == 'bool':
+        return 'true' if value else 'false'
+    if spec.kind == 'float':
+        return repr(float(value))
+    if spec.kind == 'int':
+        return str(int(value))
+    if spec.kind == 'strings':
+        return yaml.safe_dump(list(value), default_flow_style=True, width=10 ** 6).strip()
+    return yaml.safe_dump(str(value), default_style="'").strip().splitlines()[0]
+
+
+def _range_note(spec: ParamSpec) -> str:
+    if spec.low is None:
+        return ''
+    return f' [{spec.low:g} .. {spec.high:g}]'
+
+
+def render_parameter_file(section: str, values: Optional[Mapping[str, Any]] = None) -> str:
+    """
+    Write one section's ROS 2 parameter file: every parameter, its description and range.
+
+    ``values`` (default: the specs' defaults) are checked against the specs first.
+    """
+    specs = FILE_SPECS_BY_SECTION[section]
+    chosen = resolve(specs, values or {}, f'<{section}>')
+    lines = [f'# {line}' for line in PARAMETER_FILES[section][1]]
+    lines += ['# Generated from amphibious_planner/core/parameters.py: python -m '
+              'amphibious_planner.core.parameters --write config', '/**:', '  ros__parameters:']
+    group = None
+    for spec in specs:
+        head, _, leaf = spec.name.rpartition('.')
+        if head != group:
+            if head:
+                lines.append(f'    {head}:')
+            group = head
+        indent = '      ' if head else '    '
+        ro = ' (read only: set at start-up)' if spec.read_only else ''
+        lines.append(f'{indent}# {spec.description}{_range_note(spec)}{ro}')
+        value = chosen[spec.name]
+        if spec.kind == 'strings' and not value:
+            # ROS parameter files cannot hold an empty list (no type): left out, unset
+            lines.append(f"{indent}# {leaf}: ['<entry>', ...]  (empty by default)")
+            continue
+        lines.append(f'{indent}{leaf}: {_yaml_scalar(spec, value)}')
+    return '\n'.join(lines) + '\n'
+
+
+def _main(argv=None) -> int:
+    import argparse
+    import os
+    p = argparse.ArgumentParser(prog='python -m amphibious_planner.core.parameters',
+                                description='Write config/*.yaml from the parameter specs.')
+    p.add_argument('--write', metavar='DIR', required=True, help='folder of the files')
+    args = p.parse_args(argv)
+    for section, (name, _) in PARAMETER_FILES.items():
+        with open(os.path.join(args.write, name), 'w', encoding='utf-8') as f:
+            f.write(render_parameter_file(section))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(_main())

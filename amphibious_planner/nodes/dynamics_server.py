@@ -26,20 +26,10 @@ from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
 from ..core.dynamics import DynamicLimits, LimitBlender, MEDIA
-from ..core.parameters import (DYNAMICS_SPECS, float_spec, LIMIT_FIELDS, limit_specs,
-                               string_spec)
+from ..core.parameters import (ACTIVE_SPECS, DYNAMICS_NODE_SPECS, DYNAMICS_SPECS,
+                               LIMIT_FIELDS)
 
-ACTIVE_SPECS = limit_specs('active') + (
-    string_spec('active.medium', 'unknown',
-                'Medium the active set belongs to or is blending to (set by the server).'),
-    float_spec('active.blend_progress', 1.0, 0.0, 1.0,
-               'Fraction of the current transition done, 1 when settled (set by the server).'),
-)
-NODE_SPECS = DYNAMICS_SPECS + ACTIVE_SPECS + (
-    float_spec('control_rate', 10.0, 0.5, 200.0,
-               'Blend step rate, Hz: one transition step per control period.',
-               read_only=True),
-)
+NODE_SPECS = DYNAMICS_SPECS + ACTIVE_SPECS + DYNAMICS_NODE_SPECS
 _ACTIVE = {s.name for s in ACTIVE_SPECS}
 _SETS = {s.name for s in DYNAMICS_SPECS}
 

@@ -22,14 +22,9 @@ from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import detector_params
 from ..core.medium_detector import DetectorParams, MediumDetector, UNKNOWN
-from ..core.parameters import DETECTOR_SPECS, float_spec, resolve
+from ..core.parameters import DETECTOR_NODE_SPECS, DETECTOR_SPECS, resolve
 
-NODE_SPECS = DETECTOR_SPECS + (
-    float_spec('stale_timeout', 1.0, 0.05, 60.0,
-               'No pressure reading for this long raises a WARN (the medium is kept), s.'),
-    float_spec('diagnostics_rate', 1.0, 0.1, 50.0, 'Diagnostics publishing rate, Hz.',
-               read_only=True),
-)
+NODE_SPECS = DETECTOR_SPECS + DETECTOR_NODE_SPECS
 
 
 class EnvironmentDetector(Node):

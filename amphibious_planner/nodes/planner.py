@@ -56,40 +56,13 @@ from ..core.dynamics import DynamicLimits
 from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
 from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
-from ..core.parameters import (bool_spec, float_spec, LIMIT_FIELDS, PLANNER_SPECS,
-                               resolve, string_spec, strings_spec)
+from ..core.parameters import LIMIT_FIELDS, PLANNER_NODE_SPECS, PLANNER_SPECS, resolve
 from ..core.sensor_points import SensorFrames
 
 #: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
 STOP_ACK_S = 0.5
 
-NODE_SPECS = PLANNER_SPECS + (
-    string_spec('odom_frame', 'odom', 'Odometry frame: the planning frame.', read_only=True),
-    string_spec('base_frame', 'base_link', 'Body frame; body-frame clouds and scans are '
-                'transformed with the latest odometry pose.', read_only=True),
-    strings_spec('sensor_transforms', [],
-                 'Sensor mounts for data in a sensor\'s own frame: "<frame_id> x y z roll '
-                 'pitch yaw" (m, rad, parent base_link).  Such data are raw: the ground '
-                 '(land) and the bottom (water) are taken out of them.  With tf2 (an '
-                 'apt-installed ROS) other frames are looked up as well.'),
-    string_spec('dynamics_server', 'dynamics_server',
-                'Name of the dynamics server node (relative names resolve in this '
-                "node's namespace).", read_only=True),
-    float_spec('odom_timeout', 0.25, 0.01, 60.0,
-               'Odometry older than this stops the robot at the next control period (0.25 s '
-               '= 2.5 periods at 10 Hz: one late message is tolerated, two are not), s.'),
-    float_spec('obstacle_timeout', 1.0, 0.01, 60.0,
-               'Obstacle data older than this stops the robot when expect_obstacles, s.'),
-    bool_spec('expect_obstacles', True,
-              'True: no fresh obstacle cloud or scan means stop (never drive blind).'),
-    bool_spec('publish_markers', True, 'Publish planner/markers every cycle.'),
-    bool_spec('cycle_on_odometry', True,
-              'True: each odometry message runs one cycle at once (odometry-to-command '
-              'latency = compute time; odometry faster than control_rate is thinned to '
-              'that rate, and a late message followed by an on-time one runs both), '
-              'the timer only stops the robot when odometry is stale.  False: cycles run '
-              'on the control_rate timer.', read_only=True),
-)
+NODE_SPECS = PLANNER_SPECS + PLANNER_NODE_SPECS
 _PLANNER = {s.name for s in PLANNER_SPECS}
 
 
