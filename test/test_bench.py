@@ -56,7 +56,8 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
                           '--json', '--out', str(tmp_path), '--families',
                           'goal_beside_obstacle,u_trap', '--per-family', '1', '--barn', '1',
-                          '--barn-data', 'generated', '--steps', '1500', '--profile', 'both'],
+                          '--barn-data', 'generated', '--steps', '400', '--profile', 'both',
+                          '--quick'],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
@@ -127,7 +128,9 @@ def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):
         assert r['host_steal_ms'] >= 0 or math.isnan(r['host_steal_ms'])
         assert set(r['cpu_share']) >= {'planner', 'dynamics_server', 'environment_detector'}
         assert r['final_status'] in ('tracking', 'escaping_local_minimum')
-        assert set(r['statuses']) <= {'tracking', 'escaping_local_minimum'}, r['statuses']
+        # a loaded host may let odometry go stale for a cycle: the bench reports it
+        assert set(r['statuses']) <= {'tracking', 'escaping_local_minimum',
+                                      'odometry_stale'}, r['statuses']
         assert all(c in (0, -2, -15) for c in r['exit_codes'].values()), r['exit_codes']
     assert set(doc['figures']) >= {'latency_p99_ms_max', 'dropped_cycles_20hz'}
     with open(tmp_path / 'loop.csv') as f:

@@ -102,15 +102,17 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
 
 
 def test_namespaced_bringup_reaches_goal(tmp_path):
+    # the names are what this checks: the ideal profile (the robot one is the demo's test)
     env = ros_env(fresh_domain())
     out = subprocess.run([executable('bringup'), '--namespace', 'fish1', '--until-goal',
-                          '--real-time-factor', str(RTF), '--timeout', '150', '--json'],
+                          '--profile', 'ideal', '--real-time-factor', str(RTF),
+                          '--timeout', '150', '--json'],
                          capture_output=True, text=True, env=env, timeout=240)
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads(out.stdout.strip().splitlines()[-1])
     assert summary['reached'] and not summary['collided']
     assert summary['medium_switches'] == 1 and summary['contacts'] == 0
-    assert summary['profile'] == 'robot' and summary['goal_error_m'] <= 0.2
+    assert summary['profile'] == 'ideal' and summary['goal_error_m'] <= 0.2
     assert set(summary['exit_codes'].values()) == {0}
     # the ground truth came over the absolute /diagnostics, kept for this namespace
     assert summary['min_clearance_m'] is not None and summary['min_clearance_m'] > 0.0

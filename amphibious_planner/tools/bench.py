@@ -167,7 +167,7 @@ def run_step(quick: bool, reps: Optional[int], quiet: bool) -> Dict:
         times, dwa_times, exact_times, ref_times, same = [], [], [], [], []
         horizon_steps = int(round(dwa.horizon_s / dwa.rollout_dt))
         ref_ok = k * horizon_steps * n <= REFERENCE_BUDGET
-        n_ref = (2 if quick else 3) if ref_ok else 0
+        n_ref = (1 if quick else 3) if ref_ok else 0
         for r in range(reps):
             state = RobotState(np.zeros(3), float(rng.uniform(-np.pi, np.pi)),
                                float(rng.uniform(0, lim.max_speed)),
