@@ -65,6 +65,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', ['amphibious_planner/launch/robot.launch.py',
+                                               'amphibious_planner/launch/sim.launch.py']),
     ] + _tree('config'),
     install_requires=['setuptools'],
     extras_require={'pypi': PYPI, 'sim': SIM, 'test': TEST},

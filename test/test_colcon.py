@@ -36,8 +36,10 @@ def test_layout_of_the_install_space(install):
     assert (share / 'ament_index' / 'resource_index' / 'packages' /
             'amphibious_planner').is_file()
     assert (share / 'amphibious_planner' / 'package.xml').is_file()
+    for f in ('robot.launch.py', 'sim.launch.py'):
+        assert (share / 'amphibious_planner' / 'launch' / f).is_file(), f
     for f in ('planner.yaml', 'dynamics.yaml', 'environment_detector.yaml',
-              'worlds/amphibious_demo.yaml', 'worlds/land_2d.yaml'):
+              'worlds/amphibious_demo.yaml', 'worlds/land_2d.yaml', 'amphibious.rviz'):
         assert (share / 'amphibious_planner' / 'config' / f).is_file(), f
     site = install / 'lib' / PY / 'site-packages' / 'amphibious_planner'
     assert (site / 'core' / 'hybrid.py').is_file()
