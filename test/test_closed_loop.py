@@ -119,3 +119,69 @@ def test_namespaced_bringup_reaches_goal(tmp_path):
     # the nodes really were under /fish1 (rclpy names their loggers ns.node)
     for node in ('planner', 'fish_sim', 'environment_detector'):
         assert f'[fish1.{node}]' in out.stderr, node
+
+
+def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack(tmp_path):
+    # bringup --no-sim on the wall clock; this test is the robot's sensor stack: odometry,
+    # an empty scan, atmospheric pressure and a goal 2 m ahead; the planner must drive
+    import signal
+    import time
+
+    from geometry_msgs.msg import PoseStamped, Twist
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from ros_harness import InProcess
+    from sensor_msgs.msg import FluidPressure, LaserScan
+    domain = fresh_domain()
+    env = ros_env(domain)
+    proc = subprocess.Popen([executable('bringup'), '--no-sim', '--json', '--timeout', '60'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    ros = InProcess(domain, use_sim_time=False)
+    try:
+        node = ros.add(rclpy.create_node('stack', context=ros.context))
+        odom = node.create_publisher(Odometry, 'odom', 10)
+        scan = node.create_publisher(LaserScan, 'scan', 10)
+        pressure = node.create_publisher(FluidPressure, 'pressure', 10)
+        goal = node.create_publisher(PoseStamped, 'goal_pose', 10)
+        forward = []
+        node.create_subscription(Twist, 'cmd_vel', lambda m: forward.append(m.linear.x), 10)
+
+        def feed():
+            stamp = node.get_clock().now().to_msg()
+            o = Odometry()
+            o.header.stamp, o.header.frame_id, o.child_frame_id = stamp, 'odom', 'base_link'
+            o.pose.pose.orientation.w = 1.0
+            odom.publish(o)
+            s = LaserScan()
+            s.header.stamp, s.header.frame_id = stamp, 'base_link'
+            s.angle_min, s.angle_max, s.angle_increment = -1.5, 1.5, 0.01
+            s.range_min, s.range_max = 0.1, 10.0
+            s.ranges = [math.inf] * 301
+            scan.publish(s)
+            p = FluidPressure()
+            p.header.stamp, p.fluid_pressure = stamp, 101325.0
+            pressure.publish(p)
+            g = PoseStamped()
+            g.header.stamp, g.header.frame_id = stamp, 'odom'
+            g.pose.position.x, g.pose.orientation.w = 2.0, 1.0
+            goal.publish(g)
+        node.create_timer(0.05, feed)
+        assert ros.spin_until(lambda: any(v > 0.0 for v in forward), timeout=40.0), \
+            (forward[-5:], proc.poll())
+        ros.spin_for(2.5)       # bringup's monitor sees a status (one a second at least)
+    finally:
+        ros.close()
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err[-3000:]
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert set(summary['exit_codes']) == {'environment_detector', 'dynamics_server',
+                                          'planner'}
+    assert summary['reached'] is None and summary['profile'] is None
+    assert summary['planner_status'] in ('tracking', 'odometry_stale', 'obstacles_stale'), summary
+    assert summary['odometry_messages'] > 0 and summary['stopped_because'] == 'SIGINT'
+    bad = subprocess.run([executable('bringup'), '--no-sim', '--world', 'amphibious_demo'],
+                         capture_output=True, text=True, env=env, timeout=60)
+    assert bad.returncode == 2 and 'not with --no-sim' in bad.stderr

@@ -3,6 +3,7 @@
 
     bringup [--world NAME|FILE] [--profile robot|ideal] [--namespace NS]
             [--until-goal] [--timeout S] [--real-time-factor F] [--plot OUT.png] [--json]
+    bringup --no-sim [--use-sim-time] [--namespace NS] [--until-goal] [--timeout S] [--json]
 
 Each node runs as its own process with the installed YAML file(s) and
 ``use_sim_time:=true`` (fish_sim publishes the clock).  bringup sends the world's goal on
@@ -15,6 +16,11 @@ child is stopped (SIGINT, then SIGTERM, then SIGKILL) and also dies with bringup
 bringup itself is killed; the exit status is non-zero if a child died.  DDS stays on this machine:
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and, without ``ROS_DOMAIN_ID``, a
 free-looking domain is picked and printed.
+
+``--no-sim`` starts the three robot nodes only, for a companion computer whose own
+sensor stack publishes odometry, obstacles or scans, pressure and goals: no simulator, no
+goal sent, the wall clock (or /clock with ``--use-sim-time``); the same signal handling,
+exit codes and JSON summary, with the fields only a simulator's truth can give left null.
 """
 
 import ctypes
@@ -33,6 +39,7 @@ from ..sim.profiles import PROFILES
 from ..sim.sensors import ROBOT_SENSOR_TRANSFORMS
 
 NODES = ('fish_sim', 'environment_detector', 'dynamics_server', 'planner')
+ROBOT_NODES = NODES[1:]
 PARAM_FILES = {'fish_sim': ['dynamics.yaml'],
                'environment_detector': ['environment_detector.yaml'],
                'dynamics_server': ['dynamics.yaml'],
@@ -47,6 +54,13 @@ def build_parser() -> ArgumentParser:
                    help='simulation profile (default robot: MuJoCo, lidar and sonar, '
                         'drifting odometry; ideal: the kinematic model)')
     p.add_argument('--namespace', default='', help='namespace for the whole robot')
+    p.add_argument('--no-sim', action='store_true',
+                   help='start the three robot nodes only (environment_detector, '
+                        'dynamics_server, planner), for a robot whose sensor stack publishes '
+                        'odom, obstacles or scan, pressure and goal_pose; no world, no goal '
+                        'sent; wall clock unless --use-sim-time')
+    p.add_argument('--use-sim-time', action='store_true',
+                   help='with --no-sim: the nodes run on /clock')
     p.add_argument('--until-goal', action='store_true',
                    help='stop once the planner reports goal_reached')
     p.add_argument('--timeout', type=float, default=None, metavar='S',
@@ -125,7 +139,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of the ``bringup`` executable."""
     args = build_parser().parse_args(argv)
     try:
-        world = load_world_arg(args.world)
+        if args.no_sim:
+            for flag, given in (('--world', args.world is not None), ('--plot', args.plot),
+                                ('--real-time-factor', args.real_time_factor != 1.0)):
+                if given:
+                    raise UsageError(f'{flag} needs the simulator: not with --no-sim')
+        elif args.use_sim_time:
+            raise UsageError('--use-sim-time goes with --no-sim (the simulator always '
+                             'runs the nodes on its clock)')
+        world = None if args.no_sim else load_world_arg(args.world)
         if args.timeout is not None and not args.timeout > 0:
             raise UsageError('--timeout must be > 0')
         if not 0.01 <= args.real_time_factor <= 100.0:
@@ -133,21 +155,26 @@ def main(argv: Optional[List[str]] = None) -> int:
         extra: Dict[str, List[str]] = {}
         for item in args.node_arg:
             node, _, arg = item.partition(':')
-            if node not in NODES or not arg:
+            nodes = ROBOT_NODES if args.no_sim else NODES
+            if node not in nodes or not arg:
                 raise UsageError(f'--node-arg {item!r}: expected NODE:ARG with NODE in '
-                                 f'{", ".join(NODES)}')
+                                 f'{", ".join(nodes)}')
             extra.setdefault(node, []).extend(arg.split())
-        for node, arg in profile_arguments(args.profile, world.goal_tolerance).items():
-            extra[node] = arg + extra.get(node, [])      # --node-arg comes last and wins
+        if world is not None:
+            for node, arg in profile_arguments(args.profile, world.goal_tolerance).items():
+                extra[node] = arg + extra.get(node, [])  # --node-arg comes last and wins
     except UsageError as e:
         fail('bringup', e)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if 'ROS_DOMAIN_ID' not in os.environ:
         os.environ['ROS_DOMAIN_ID'] = str(random.randint(20, 200))
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
-    say(f'bringup: world {world.name}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, '
+    what = 'the robot nodes only (no simulator), ' + \
+        ('sim time' if args.use_sim_time else 'wall clock') if world is None else \
+        f'world {world.name}, profile {args.profile}'
+    say(f'bringup: {what}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, '
         f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
-        f'namespace {args.namespace or "/"}, profile {args.profile}')
+        f'namespace {args.namespace or "/"}')
 
     # rclpy only after the environment is settled.
     import rclpy
@@ -161,14 +188,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
 
     procs: Dict[str, subprocess.Popen] = {}
-    rclpy.init(args=['--ros-args', '-p', 'use_sim_time:=true'] +
+    sim_time = world is not None or args.use_sim_time
+    rclpy.init(args=['--ros-args', '-p', f'use_sim_time:={str(sim_time).lower()}'] +
                (['-r', f'__ns:=/{args.namespace.strip("/")}'] if args.namespace else []))
-    monitor = Monitor(world, args.profile)
+    monitor = Monitor(world, None if world is None else args.profile)
     t_start = time.monotonic()
     died = None
     try:
         procs = start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
-                            extra)
+                            extra, nodes=ROBOT_NODES if world is None else NODES,
+                            sim_time=sim_time)
         last_report = 0.0
         while True:
             rclpy.spin_once(monitor, timeout_sec=0.05)

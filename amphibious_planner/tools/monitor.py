@@ -10,7 +10,7 @@ summary of ``simulate --json``.
 
 import math
 import time
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -27,14 +27,20 @@ from ..sim.world import World
 class Monitor(Node):
     """Records odometry, media, statuses and ground truth; sends the goal."""
 
-    def __init__(self, world: World, profile: str = 'robot'):
+    def __init__(self, world: Optional[World], profile: Optional[str] = 'robot'):
+        """
+        Watch one robot; ``world`` None: a robot without the simulator (``--no-sim``).
+
+        Without a world no goal is sent and the position is odometry's, not the truth's.
+        """
         super().__init__('bringup_monitor')
         self.world = world
         self.profile = profile
         self.truth_values: Dict[str, str] = {}
         self.goal_reported = False
         self.goal_error = math.nan      # true distance to the goal when the planner said reached
-        self._planar_goal = str(world.medium_at(world.goal[None])[0]) == 'land'
+        self._planar_goal = world is not None and \
+            str(world.medium_at(world.goal[None])[0]) == 'land'
         self.positions: List[np.ndarray] = []
         self.media: List[str] = []
         self.medium = 'unknown'
@@ -47,7 +53,9 @@ class Monitor(Node):
         self.cycle_ms: List[float] = []
         self._goal_sent = -math.inf
         self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
-        self.create_subscription(Odometry, 'fish_sim/ground_truth', self._on_truth, 10)
+        self.create_subscription(Odometry, 'fish_sim/ground_truth' if world is not None
+                                 else 'odom', self._on_truth,
+                                 10 if world is not None else qos.SENSOR)
         self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
         self.create_subscription(String, 'planner/status', self._on_status, 10)
         self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self._on_diag, 50)
@@ -55,6 +63,8 @@ class Monitor(Node):
     def send_goal_if_due(self) -> None:
         """Send the world's goal once a second until the planner has it."""
         now = time.monotonic()
+        if self.world is None:
+            return                      # the robot's own stack sends goals
         if self.status not in ('starting', 'no_goal') or now - self._goal_sent < 1.0:
             return
         self._goal_sent = now
@@ -74,7 +84,7 @@ class Monitor(Node):
 
     def true_goal_distance(self) -> float:
         """Distance of the true position to the goal (horizontal for a goal on land)."""
-        if not self.positions:
+        if not self.positions or self.world is None:
             return math.inf
         d = self.world.goal - self.positions[-1]
         return float(np.hypot(d[0], d[1]) if self._planar_goal else np.linalg.norm(d))
@@ -89,7 +99,8 @@ class Monitor(Node):
         if msg.data == 'goal_reached' and not self.goal_reported:
             self.goal_reported = True
             self.goal_error = self.true_goal_distance()
-            self.reached = self.goal_error <= self.world.goal_tolerance
+            self.reached = self.world is not None and \
+                self.goal_error <= self.world.goal_tolerance
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -106,6 +117,11 @@ class Monitor(Node):
 
     def progress_line(self, wall: float) -> str:
         """One line of progress for the terminal."""
+        if self.world is None:
+            at = 'no odometry yet' if not self.positions else \
+                'odometry at ({:.2f}, {:.2f}, {:.2f})'.format(*self.positions[-1])
+            return (f'[{wall:6.1f} s wall] medium {self.medium:7s} status '
+                    f'{self.status:24s} {at}')
         p = self.positions[-1] if self.positions else self.world.start
         d = float(np.linalg.norm(p - self.world.goal))
         return (f'[{wall:6.1f} s wall | {self.sim_time:7.1f} s sim] medium {self.medium:7s} '
@@ -114,6 +130,8 @@ class Monitor(Node):
 
     def summary(self, wall: float, why: str) -> Dict[str, Any]:
         """Return the run summary with the keys of ``simulate --json``."""
+        if self.world is None:
+            return self._robot_summary(wall, why)
         pos = np.array(self.positions) if self.positions else self.world.start[None]
         length = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
         known = [m for m in self.medium_changes if m in ('land', 'water')]
@@ -145,6 +163,23 @@ class Monitor(Node):
             'contacts': int(self.collisions),
             'max_penetration_m': float(tv.get('max_penetration_m', 0.0)),
             'odometry_error_m': float(tv.get('odometry_error_m', 0.0)),
+        }
+
+    def _robot_summary(self, wall: float, why: str) -> Dict[str, Any]:
+        """The summary of a run without the simulator: what the robot's topics tell."""
+        pos = np.array(self.positions) if self.positions else np.zeros((1, 3))
+        known = [m for m in self.medium_changes if m in ('land', 'water')]
+        return {
+            'reached': None, 'collided': None, 'min_clearance_m': None,
+            'path_length_m': round(float(np.sum(np.linalg.norm(np.diff(pos, axis=0),
+                                                                axis=1))), 4),
+            'wall_time_s': round(wall, 3),
+            'mean_step_ms': round(float(np.mean(self.cycle_ms)), 3) if self.cycle_ms else None,
+            'medium_switches': sum(1 for a, b in zip(known, known[1:]) if a != b),
+            'status': 'goal_reached' if self.goal_reported else why,
+            'planner_status': self.status, 'stopped_because': why,
+            'method': 'hybrid', 'profile': None, 'plant': None,
+            'odometry_messages': len(self.positions),
         }
 
     def as_result(self, s: Dict[str, Any]) -> SimulationResult:
