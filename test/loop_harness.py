@@ -11,7 +11,7 @@ import time
 from amphibious_planner.nodes import diagnostics, qos
 from amphibious_planner.resources import config_path, world_path
 from amphibious_planner.sim.world import load_world
-from amphibious_planner.tools.bringup import profile_arguments
+from amphibious_planner.tools.bringup import namespace_arguments, profile_arguments
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
@@ -30,10 +30,11 @@ class Recorder:
     """Everything a test needs to judge a run, recorded with simulated time."""
 
     def __init__(self, ros: InProcess, ns: str, goal):
-        self.node = ros.add(rclpy.create_node('recorder', namespace=ns, context=ros.context,
-                                              parameter_overrides=[Parameter(
-                                                  'use_sim_time', Parameter.Type.BOOL,
-                                                  True)]))
+        # the namespaced simulator's clock is <ns>/clock (bringup.namespace_arguments)
+        self.node = ros.add(rclpy.create_node(
+            'recorder', namespace=ns, context=ros.context,
+            cli_args=['--ros-args', '-r', '/clock:=clock'] if ns else None,
+            parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)]))
         n = self.node
         self.ns = ns
         self.goal = goal
@@ -92,7 +93,7 @@ class Recorder:
 def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=(), rtf=RTF,
                profile='robot'):
     procs = Processes(env)
-    remap = ['-r', f'__ns:=/{ns}'] if ns else []
+    remap = namespace_arguments(ns)
     extra = profile_arguments(profile, load_world(world_path(world)).goal_tolerance)
     files = {'fish_sim': ['dynamics.yaml'], 'environment_detector':
              ['environment_detector.yaml'], 'dynamics_server': ['dynamics.yaml'],

@@ -101,24 +101,32 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
                                       for (t, c, _, _, _) in rec.cmds), timeout=20.0)
 
 
-def test_namespaced_bringup_reaches_goal(tmp_path):
+def test_two_namespaced_robots_in_one_domain_both_reach_their_goals(tmp_path):
+    # two bring-ups side by side in one domain: each keeps its simulated clock in its
+    # namespace (/fish1/clock, /fish2/clock), so neither sees the other's clock jump back;
     # the names are what this checks: the ideal profile (the robot one is the demo's test)
     env = ros_env(fresh_domain())
-    out = subprocess.run([executable('bringup'), '--namespace', 'fish1', '--until-goal',
-                          '--profile', 'ideal', '--real-time-factor', str(RTF),
-                          '--timeout', '150', '--json'],
-                         capture_output=True, text=True, env=env, timeout=240)
-    assert out.returncode == 0, out.stderr[-3000:]
-    summary = json.loads(out.stdout.strip().splitlines()[-1])
-    assert summary['reached'] and not summary['collided']
-    assert summary['medium_switches'] == 1 and summary['contacts'] == 0
-    assert summary['profile'] == 'ideal' and summary['goal_error_m'] <= 0.2
-    assert set(summary['exit_codes'].values()) == {0}
-    # the ground truth came over the absolute /diagnostics, kept for this namespace
-    assert summary['min_clearance_m'] is not None and summary['min_clearance_m'] > 0.0
-    # the nodes really were under /fish1 (rclpy names their loggers ns.node)
-    for node in ('planner', 'fish_sim', 'environment_detector'):
-        assert f'[fish1.{node}]' in out.stderr, node
+    procs = {ns: subprocess.Popen([executable('bringup'), '--namespace', ns, '--until-goal',
+                                   '--profile', 'ideal', '--real-time-factor', str(RTF),
+                                   '--timeout', '200', '--json'],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  env=env) for ns in ('fish1', 'fish2')}
+    outs = {ns: p.communicate(timeout=300) for ns, p in procs.items()}
+    for ns, (out, err) in outs.items():
+        assert procs[ns].returncode == 0, (ns, err[-3000:])
+        summary = json.loads(out.strip().splitlines()[-1])
+        assert summary['reached'] and not summary['collided'], (ns, summary)
+        assert summary['medium_switches'] == 1 and summary['contacts'] == 0
+        assert summary['profile'] == 'ideal' and summary['goal_error_m'] <= 0.2
+        assert set(summary['exit_codes'].values()) == {0}
+        # the ground truth came over the absolute /diagnostics, kept for this namespace
+        assert summary['min_clearance_m'] is not None and summary['min_clearance_m'] > 0.0
+        assert summary['path_length_m'] > 10.0            # it moved the whole way
+        # the nodes really were under the namespace (rclpy names their loggers ns.node),
+        # and no node saw a clock jump back
+        for node in ('planner', 'fish_sim', 'environment_detector'):
+            assert f'[{ns}.{node}]' in err, node
+        assert 'clock_jumped_back' not in err and 'jumped back' not in err, err[-2000:]
 
 
 def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack(tmp_path):

@@ -36,8 +36,11 @@ def _nodes(context):
     if mounts and mounts != '[]':
         import yaml
         planner_overrides['sensor_transforms'] = [str(m) for m in yaml.safe_load(mounts)]
+    own_clock = LaunchConfiguration('clock_in_namespace').perform(context).lower() in \
+        ('true', '1')
     common = dict(package='amphibious_planner', namespace=ns, output='screen',
-                  arguments=['--ros-args', '--log-level', level])
+                  arguments=['--ros-args', '--log-level', level],
+                  remappings=[('/clock', 'clock')] if own_clock and ns else [])
     return [
         Node(executable='environment_detector', name='environment_detector',
              parameters=[LaunchConfiguration('detector_params').perform(context),
@@ -68,6 +71,9 @@ def generate_launch_description():
         DeclareLaunchArgument('goal_tolerance', default_value='',
                               description="the planner's goal tolerance, m (default: the "
                                           "parameter file's)"),
+        DeclareLaunchArgument('clock_in_namespace', default_value='false',
+                              description='true: the clock is <namespace>/clock (one '
+                                          'simulated clock per simulated robot)'),
         DeclareLaunchArgument('log_level', default_value='info'),
         OpaqueFunction(function=_nodes),
     ])

@@ -28,7 +28,9 @@ def _robot_and_sim(context):
     profile = LaunchConfiguration('profile').perform(context)
     level = LaunchConfiguration('log_level').perform(context)
     world = LaunchConfiguration('world').perform(context)
-    arguments = {'namespace': ns, 'use_sim_time': 'true', 'log_level': level}
+    # a namespaced simulated robot keeps its clock in its namespace (as bringup does)
+    arguments = {'namespace': ns, 'use_sim_time': 'true', 'log_level': level,
+                 'clock_in_namespace': 'true'}
     if profile == 'robot':
         # as bringup --profile robot: the simulator's mounts, and half the world's goal
         # tolerance (odometry drifts from the truth the goal is judged by)
@@ -45,6 +47,7 @@ def _robot_and_sim(context):
     sim = Node(package='amphibious_planner', executable='fish_sim', name='fish_sim',
                namespace=ns, output='screen',
                arguments=['--ros-args', '--log-level', level],
+               remappings=[('/clock', 'clock')] if ns else [],
                parameters=[_share('config', 'dynamics.yaml'),
                            {'world': world,
                             'profile': profile,

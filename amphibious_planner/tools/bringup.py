@@ -94,14 +94,28 @@ def profile_arguments(profile: str, world_tolerance: float) -> Dict[str, List[st
                         '-p', f'goal_tolerance:={0.5 * world_tolerance:.6g}']}
 
 
+def namespace_arguments(namespace: str, own_clock: bool = True) -> List[str]:
+    """
+    Return the ROS arguments that put a node in ``namespace`` (none for the root).
+
+    With ``own_clock`` (bringup runs the simulator) the clock moves into the namespace too:
+    ``/clock`` is remapped to ``<namespace>/clock`` for every node, fish_sim's publisher and
+    the others' time sources alike, so several simulated robots share a domain without
+    seeing each other's clocks jump.
+    """
+    ns = namespace.strip('/')
+    if not ns:
+        return []
+    return ['-r', f'__ns:=/{ns}'] + (['-r', '/clock:=clock'] if own_clock else [])
+
+
 def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[str]],
                 nodes=NODES, sim_time: bool = True, log=None) -> Dict[str, subprocess.Popen]:
     """Start ``nodes`` as child processes (output to ``log``, a file, if given)."""
     procs = {}
     for name in nodes:
         cmd = [sys.executable, '-m', f'amphibious_planner.nodes.{name}', '--ros-args']
-        if namespace:
-            cmd += ['-r', f'__ns:=/{namespace.strip("/")}']
+        cmd += namespace_arguments(namespace, own_clock='fish_sim' in nodes)
         for f in PARAM_FILES[name]:
             cmd += ['--params-file', config_path(f)]
         if name == 'fish_sim':
@@ -190,7 +204,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     procs: Dict[str, subprocess.Popen] = {}
     sim_time = world is not None or args.use_sim_time
     rclpy.init(args=['--ros-args', '-p', f'use_sim_time:={str(sim_time).lower()}'] +
-               (['-r', f'__ns:=/{args.namespace.strip("/")}'] if args.namespace else []))
+               namespace_arguments(args.namespace, own_clock=world is not None))
     monitor = Monitor(world, None if world is None else args.profile)
     t_start = time.monotonic()
     died = None
