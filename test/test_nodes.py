@@ -295,6 +295,41 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     assert ros.spin_until(lambda: statuses[-1] == 'tracking', timeout=5.0, step=feed)
 
 
+def test_rejected_goals_and_unplaceable_obstacles_say_why_on_the_status(ros):
+    ros.add(DynamicsServer(context=ros.context))
+    plan = ros.add(Planner(context=ros.context))
+    drv = ros.add(ros_node_wall(ros, 'driver'))
+    statuses = []
+    drv.create_subscription(String, 'planner/status', lambda m: statuses.append(m.data), 10)
+    odom = drv.create_publisher(type(state_to_odom(np.zeros(3), 0, 0, 0, 0, sec_to_stamp(0),
+                                                   'odom', 'base_link')), 'odom', qos.SENSOR)
+    cloud = drv.create_publisher(PointCloud2, 'obstacles', qos.SENSOR)
+    goal = drv.create_publisher(PoseStamped, 'goal_pose', 10)
+    medium = drv.create_publisher(String, 'medium', qos.LATCHED)
+    medium.publish(String(data='land'))
+    wall = np.stack([np.full(40, 2.0), np.linspace(-1, 1, 40), np.zeros(40)], axis=1)
+
+    def feed():
+        odom.publish(state_to_odom(np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom',
+                                   'base_link'))
+        # every cloud in a frame the planner has no transform for
+        cloud.publish(points_to_cloud(wall, sec_to_stamp(0), 'camera_link'))
+
+    want = "obstacles_rejected: frame 'camera_link' has no transform"
+    assert ros.spin_until(lambda: want in statuses, timeout=8.0, step=feed), statuses[-3:]
+    assert 'obstacles_stale' not in statuses[statuses.index(want):]
+    # a goal in RViz's default fixed frame: one full sentence on the status
+    g = PoseStamped()
+    g.header.frame_id = 'map'
+    g.pose.position.x, g.pose.orientation.w = 5.0, 1.0
+    goal.publish(g)
+    assert ros.spin_until(lambda: any(s.startswith('goal_rejected: ') for s in statuses),
+                          timeout=5.0, step=feed)
+    said = next(s for s in statuses if s.startswith('goal_rejected: '))
+    assert "frame 'map'" in said and "'odom'" in said and said.endswith('.'), said
+    assert plan.rejected['goal'] == 1 and plan._planner.goal is None
+
+
 def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, params):
     from amphibious_planner.core.config import medium_limits
     plan = ros.add(Planner(context=ros.context, parameter_overrides=[

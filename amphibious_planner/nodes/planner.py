@@ -114,6 +114,18 @@ class _TfMounts:
         self._buffer = tf2_ros.Buffer()
         self._listener = tf2_ros.TransformListener(self._buffer, node, spin_thread=False)
 
+    def goal_to_odom(self, goal: np.ndarray, frame: str, stamp) -> Optional[np.ndarray]:
+        """Return a goal position in ``frame`` moved to the odometry frame, or None."""
+        from rclpy.time import Time
+        node = self._node
+        try:
+            tf = self._buffer.lookup_transform(node.get_parameter('odom_frame').value, frame,
+                                               Time.from_msg(stamp))
+        except Exception:  # noqa: B902 - tf2's lookup errors: the goal is rejected
+            return None
+        q, t = tf.transform.rotation, tf.transform.translation
+        return quaternion_matrix(q.x, q.y, q.z, q.w) @ goal + np.array([t.x, t.y, t.z])
+
     def learn(self, frame: str) -> bool:
         """Add ``frame`` to the node's mounts if tf2 knows it; return whether it did."""
         from rclpy.time import Time
@@ -158,6 +170,7 @@ class Planner(Node):
         self._frames = SensorFrames(self.get_parameter('odom_frame').value,
                                     self.get_parameter('base_frame').value, mounts)
         self._tf = _TfMounts(self) if tf2_ros is not None else None
+        self._frame_rejected = (None, 0.0)     # the last obstacle frame with no transform
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -232,6 +245,11 @@ class Planner(Node):
         self.rejected[kind] += 1
         self.get_logger().warning(f'rejected {kind}: {why}', throttle_duration_sec=1.0)
 
+    def _reject_goal(self, why: str) -> None:
+        """Reject a goal: counted, logged and said once on planner/status."""
+        self._reject('goal', why)
+        self._status_pub.publish(String(data=f'goal_rejected: {why}'))
+
     def _frame_ok(self, kind: str, frame: str, allow_body: bool = True) -> bool:
         odom = self.get_parameter('odom_frame').value
         base = self.get_parameter('base_frame').value
@@ -296,6 +314,7 @@ class Planner(Node):
             self._reject(kind, f'frame {frame!r} has no transform to {frames.base!r}: it is '
                          f'neither the odometry frame, the body frame nor in '
                          f'sensor_transforms ({frames.describe()})')
+            self._frame_rejected = (frame, self._now())
             return
         try:
             pts = convert(msg)
@@ -373,13 +392,25 @@ class Planner(Node):
         self._on_points('scan', self._scan, msg.header.frame_id, scan_to_points, msg)
 
     def _on_goal(self, msg: PoseStamped) -> None:
-        if not self._frame_ok('goal', msg.header.frame_id, allow_body=False):
-            return
         try:
             goal = goal_to_array(msg)
         except Rejected as e:
-            self._reject('goal', str(e))
+            self._reject_goal(str(e))
             return
+        odom = self.get_parameter('odom_frame').value
+        frame = msg.header.frame_id
+        if frame != odom:
+            moved = self._tf.goal_to_odom(goal, frame, msg.header.stamp) \
+                if self._tf is not None else None
+            if moved is None:
+                self._reject_goal(
+                    f'a goal in frame {frame!r} cannot be used: goals must be in the odometry '
+                    f'frame {odom!r}' + (', and tf2 has no transform from it to '
+                                         f'{odom!r} at the goal\'s stamp.'
+                                         if self._tf is not None else
+                                         ' (tf2 is not installed here to transform it).'))
+                return
+            goal = moved
         current = self._planner.goal
         if current is not None and np.allclose(current, goal, atol=1e-3) and \
                 not self._planner.goal_done:
@@ -470,6 +501,10 @@ class Planner(Node):
             fresh = [s for s in (self._cloud.stamp, self._scan.stamp)
                      if s is not None and now - s <= timeout]
             if not fresh:
+                frame, when = self._frame_rejected
+                if frame is not None and 0.0 <= now - when <= timeout:
+                    # data arrive, but in a frame the planner cannot place: say so
+                    return f'obstacles_rejected: frame {frame!r} has no transform'
                 return 'obstacles_stale'
         return None
 
