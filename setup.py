@@ -9,8 +9,8 @@ package_name = 'amphibious_planner'
 # The colcon/rosdep path takes every dependency from package.xml (apt Jazzy), so nothing is
 # listed in install_requires: a colcon build must never pull the PyPI ROS 2 wheels.  The pip
 # path (README, Makefile, CI) asks for the ``pypi`` extra, which brings the same libraries as
-# PyPI wheels, ``sim`` for the robot-profile simulator (MuJoCo; the planner never imports it)
-# and ``test`` for the test suite.
+# PyPI wheels, ``sim`` for the robot-profile simulator (MuJoCo; the planner never imports it),
+# ``record`` for ``bringup --record`` and ``test`` for the test suite.
 ROS_PYPI = [
     'ros-jazzy-rclpy[fastrtps]',
     'ros-jazzy-geometry-msgs',
@@ -26,7 +26,10 @@ PYPI = ROS_PYPI + ['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6', 'matplotlib>=3.7']
 # The physics plant of fish_sim's robot profile; pinned to one major version (MJCF and the
 # Python bindings change between majors).
 SIM = ['mujoco>=4,<5']
-TEST = [
+# bringup --record: MCAP files for Foxglove and ros2 bag (pure Python, PyPI only)
+RECORD = ['mcap>=1.1,<2']
+TEST = RECORD + [
+    'mcap-ros2-support>=0.5',      # the recording test decodes every channel
     'pytest>=7',
     'hypothesis>=6.80',
     'ros-jazzy-ament-flake8',
@@ -69,7 +72,7 @@ setup(
                                                'amphibious_planner/launch/sim.launch.py']),
     ] + _tree('config'),
     install_requires=['setuptools'],
-    extras_require={'pypi': PYPI, 'sim': SIM, 'test': TEST},
+    extras_require={'pypi': PYPI, 'sim': SIM, 'record': RECORD, 'test': TEST},
     zip_safe=True,
     maintainer='amphibious_planner developers',
     maintainer_email='maintainers@users.noreply.amphibiousplanner.example',

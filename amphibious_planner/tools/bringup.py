@@ -68,6 +68,9 @@ def build_parser() -> ArgumentParser:
     p.add_argument('--real-time-factor', type=float, default=1.0, metavar='F',
                    help='simulated seconds per wall second (default 1)')
     p.add_argument('--plot', metavar='OUT.png', default=None)
+    p.add_argument('--record', metavar='FILE.mcap', default=None,
+                   help='record every topic of the run to an MCAP file (Foxglove, ros2 bag '
+                        'with MCAP storage); needs the mcap package')
     p.add_argument('--json', action='store_true', help='print only the JSON summary')
     p.add_argument('--node-arg', action='append', default=[], metavar='NODE:ARG',
                    help='extra ROS argument for one node, e.g. planner:-p dwa.horizon_s:=2.0 '
@@ -162,6 +165,21 @@ def main(argv: Optional[List[str]] = None) -> int:
             raise UsageError('--use-sim-time goes with --no-sim (the simulator always '
                              'runs the nodes on its clock)')
         world = None if args.no_sim else load_world_arg(args.world)
+        if args.record:
+            folder = os.path.dirname(os.path.abspath(args.record))
+            if not os.path.isdir(folder):
+                raise UsageError(f'--record {args.record}: folder {folder} does not exist')
+            try:
+                import mcap  # noqa: F401
+            except ImportError:
+                raise UsageError("--record needs the 'mcap' package: pip install mcap") \
+                    from None
+            from .recording import message_definition, RecordingError, run_topics, type_name
+            try:
+                for _, msg_type, _ in run_topics(False, True):
+                    message_definition(type_name(msg_type))
+            except RecordingError as e:
+                raise UsageError(f'--record: {e}') from None
         if args.timeout is not None and not args.timeout > 0:
             raise UsageError('--timeout must be > 0')
         if not 0.01 <= args.real_time_factor <= 100.0:
@@ -206,9 +224,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     rclpy.init(args=['--ros-args', '-p', f'use_sim_time:={str(sim_time).lower()}'] +
                namespace_arguments(args.namespace, own_clock=world is not None))
     monitor = Monitor(world, None if world is None else args.profile)
+    recorder = None
     t_start = time.monotonic()
     died = None
     try:
+        if args.record:
+            from .recording import Recorder, run_topics
+            recorder = Recorder(monitor, args.record,
+                                run_topics(bool(args.namespace.strip('/')), world is not None))
         procs = start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
                             extra, nodes=ROBOT_NODES if world is None else NODES,
                             sim_time=sim_time)
@@ -238,6 +261,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         codes = stop_nodes(procs) if procs else {}
         wall = time.monotonic() - t_start
         summary = monitor.summary(wall, died or stop_reason['why'] or 'stopped')
+        if recorder is not None:
+            summary['recording'] = {'file': args.record, 'messages': recorder.close()}
         rclpy.get_global_executor().shutdown(timeout_sec=1.0)   # releases its handles
         monitor.destroy_node()
         rclpy.try_shutdown()
