@@ -438,3 +438,22 @@ def test_diagnostics_are_absolute_and_a_status_tells_its_robot():
     assert not diagnostics.in_namespace('/fish1/planner: planner', '')
     assert not diagnostics.in_namespace('/fish10/planner: planner', '/fish1')
     assert diagnostics.in_namespace('/planner: planner', '/')
+
+
+def test_the_simulators_tf_transforms_carry_the_pose_and_the_mounts():
+    # /tf and /tf_static need tf2_msgs (an apt-installed ROS); the transforms themselves are
+    # geometry_msgs and checked here
+    from amphibious_planner.core.frames import quaternion_matrix, rpy_matrix
+    from amphibious_planner.nodes.fish_sim import _transform
+    from amphibious_planner.sim.sensors import LIDAR_MOUNT
+    rot = rpy_matrix(0.1, -0.2, 2.5)
+    t = _transform(np.array([1.0, -2.0, 0.5]), rot, sec_to_stamp(3.5), 'odom', 'base_link')
+    assert (t.header.frame_id, t.child_frame_id) == ('odom', 'base_link')
+    assert t.header.stamp.sec == 3 and t.header.stamp.nanosec == 500_000_000
+    q = t.transform.rotation
+    assert np.allclose(quaternion_matrix(q.x, q.y, q.z, q.w), rot)
+    assert (t.transform.translation.x, t.transform.translation.y) == (1.0, -2.0)
+    m = LIDAR_MOUNT.transform
+    t = _transform(m.translation, m.rotation, sec_to_stamp(0.0), 'base_link', 'lidar_link')
+    assert np.allclose([t.transform.translation.x, t.transform.translation.y,
+                        t.transform.translation.z], m.translation)

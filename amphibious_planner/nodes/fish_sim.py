@@ -26,7 +26,7 @@ from dataclasses import replace
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
@@ -40,12 +40,13 @@ from .conversions import (body_to_odom, points_to_cloud, points_to_scan, pose_to
 from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
+from ..core.frames import matrix_quaternion
 from ..core.parameters import (bool_spec, float_spec, int_spec, limit_specs, string_spec,
                                strings_spec)
 from ..resources import world_path
 from ..sim.mjcf import MjcfError
 from ..sim.profiles import make_rig, PROFILES
-from ..sim.sensors import ROBOT_SENSOR_TRANSFORMS
+from ..sim.sensors import LIDAR_MOUNT, ROBOT_SENSOR_TRANSFORMS, SONAR_MOUNT
 from ..sim.world import load_world, WorldError
 
 LIMIT_SPECS = limit_specs('land') + limit_specs('water')
@@ -99,6 +100,50 @@ MOUNTS_SPEC = strings_spec('sensor_transforms', [],
                            read_only=True)
 
 
+try:                        # an apt-installed ROS has it; the PyPI wheels do not
+    from tf2_msgs.msg import TFMessage
+except ImportError:
+    TFMessage = None
+
+
+class _TfPublisher:
+    """
+    odom -> base_link on /tf and the sensor mounts on /tf_static, when tf2_msgs imports.
+
+    A namespaced bring-up remaps both into the namespace (``bringup.namespace_arguments``),
+    as multi-robot tf trees do.
+    """
+
+    def __init__(self, node: Node, profile: str):
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        self._pub = node.create_publisher(TFMessage, '/tf', 10)
+        static = node.create_publisher(TFMessage, '/tf_static', QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        if profile == 'robot':
+            base = node.get_parameter('base_frame').value
+            msgs = []
+            for mount in (LIDAR_MOUNT, SONAR_MOUNT):
+                msgs.append(_transform(mount.transform.translation, mount.transform.rotation,
+                                       sec_to_stamp(0.0), base, mount.frame))
+            static.publish(TFMessage(transforms=msgs))
+
+    def odometry(self, position, rotation, stamp, frame: str, base: str) -> None:
+        """Publish the odometry pose as odom -> base_link."""
+        self._pub.publish(TFMessage(transforms=[_transform(position, rotation, stamp, frame,
+                                                           base)]))
+
+
+def _transform(translation, rotation, stamp, parent: str, child: str):
+    t = TransformStamped()
+    t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, parent, child
+    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = \
+        (float(v) for v in translation)
+    x, y, z, w = matrix_quaternion(rotation)
+    t.transform.rotation.x, t.transform.rotation.y = float(x), float(y)
+    t.transform.rotation.z, t.transform.rotation.w = float(z), float(w)
+    return t
+
+
 class FishSim(Node):
     """The simulator node: callbacks cache, one timer integrates and publishes."""
 
@@ -145,6 +190,7 @@ class FishSim(Node):
         self._scan = self.create_publisher(LaserScan, 'scan', qos.SENSOR) \
             if profile == 'robot' else None
         self._diag = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
+        self._tf = _TfPublisher(self, profile) if TFMessage is not None else None
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, qos.COMMAND)
         self._timer = None
         self._start_timer()
@@ -192,6 +238,8 @@ class FishSim(Node):
         if self.get_parameter('publish_odom').value:
             self._odom.publish(pose_to_odom(position, rotation, linear, yaw_rate, stamp, frame,
                                             base))
+            if self._tf is not None:
+                self._tf.odometry(position, rotation, stamp, frame, base)
         self._truth_pub.publish(pose_to_odom(truth.position, truth.rotation,
                                              truth.body_velocity, truth.yaw_rate, stamp,
                                              self.get_parameter('world_frame').value, base))

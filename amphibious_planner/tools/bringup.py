@@ -101,7 +101,8 @@ def namespace_arguments(namespace: str, own_clock: bool = True) -> List[str]:
     """
     Return the ROS arguments that put a node in ``namespace`` (none for the root).
 
-    With ``own_clock`` (bringup runs the simulator) the clock moves into the namespace too:
+    ``/tf`` and ``/tf_static`` move into the namespace, as in multi-robot tf setups.  With
+    ``own_clock`` (bringup runs the simulator) the clock moves into the namespace too:
     ``/clock`` is remapped to ``<namespace>/clock`` for every node, fish_sim's publisher and
     the others' time sources alike, so several simulated robots share a domain without
     seeing each other's clocks jump.
@@ -109,7 +110,9 @@ def namespace_arguments(namespace: str, own_clock: bool = True) -> List[str]:
     ns = namespace.strip('/')
     if not ns:
         return []
-    return ['-r', f'__ns:=/{ns}'] + (['-r', '/clock:=clock'] if own_clock else [])
+    # tf too (where tf2_msgs imports): each robot's tree under its namespace
+    return ['-r', f'__ns:=/{ns}', '-r', '/tf:=tf', '-r', '/tf_static:=tf_static'] + \
+        (['-r', '/clock:=clock'] if own_clock else [])
 
 
 def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[str]],
