@@ -370,7 +370,7 @@ PARAMETER_FILES = {
         'Per-medium dynamic limits for the dynamics_server (and the offline tools).',
         'Speeds and yaw rates: paper Table 1. Accelerations: README "Dynamics" '
         '(a = v_max^2 / lambda).',
-        'active.* are the server\'s output (the blended set in force), not settable here.')),
+        "active.* are the server's output (the blended set in force), not settable here.")),
     'environment_detector': ('environment_detector.yaml', (
         'Pressure-to-medium detection: hysteresis band in metres of water, debounce and '
         'filter.',)),
@@ -452,6 +452,7 @@ def build(cls, values: Mapping[str, Any], prefix: str = ''):
     """Construct the frozen dataclass ``cls`` from ``values[prefix + field]``."""
     return cls(**{f.name: values[prefix + f.name] for f in fields(cls)
                   if prefix + f.name in values})
+
 
 def _yaml_scalar(spec: ParamSpec, value: Any) -> str:
     if spec.kind == 'bool':

@@ -38,9 +38,11 @@ def _nodes(context):
         planner_overrides['sensor_transforms'] = [str(m) for m in yaml.safe_load(mounts)]
     own_clock = LaunchConfiguration('clock_in_namespace').perform(context).lower() in \
         ('true', '1')
-    common = dict(package='amphibious_planner', namespace=ns, output='screen',
-                  arguments=['--ros-args', '--log-level', level],
-                  remappings=[('/clock', 'clock')] if own_clock and ns else [])
+    common = {'package': 'amphibious_planner', 'namespace': ns, 'output': 'screen',
+              'arguments': ['--ros-args', '--log-level', level],
+              # a namespaced robot's tf tree (and simulated clock) live in its namespace
+              'remappings': ([('/tf', 'tf'), ('/tf_static', 'tf_static')] if ns else []) +
+                            ([('/clock', 'clock')] if own_clock and ns else [])}
     return [
         Node(executable='environment_detector', name='environment_detector',
              parameters=[LaunchConfiguration('detector_params').perform(context),

@@ -47,7 +47,8 @@ def _robot_and_sim(context):
     sim = Node(package='amphibious_planner', executable='fish_sim', name='fish_sim',
                namespace=ns, output='screen',
                arguments=['--ros-args', '--log-level', level],
-               remappings=[('/clock', 'clock')] if ns else [],
+               remappings=[('/clock', 'clock'), ('/tf', 'tf'), ('/tf_static', 'tf_static')]
+               if ns else [],
                parameters=[_share('config', 'dynamics.yaml'),
                            {'world': world,
                             'profile': profile,

@@ -406,7 +406,7 @@ class Planner(Node):
                 self._reject_goal(
                     f'a goal in frame {frame!r} cannot be used: goals must be in the odometry '
                     f'frame {odom!r}' + (', and tf2 has no transform from it to '
-                                         f'{odom!r} at the goal\'s stamp.'
+                                         f"{odom!r} at the goal's stamp."
                                          if self._tf is not None else
                                          ' (tf2 is not installed here to transform it).'))
                 return

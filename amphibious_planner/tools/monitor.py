@@ -166,13 +166,13 @@ class Monitor(Node):
         }
 
     def _robot_summary(self, wall: float, why: str) -> Dict[str, Any]:
-        """The summary of a run without the simulator: what the robot's topics tell."""
+        """Return the summary of a run without the simulator: what the topics tell."""
         pos = np.array(self.positions) if self.positions else np.zeros((1, 3))
+        length = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
         known = [m for m in self.medium_changes if m in ('land', 'water')]
         return {
             'reached': None, 'collided': None, 'min_clearance_m': None,
-            'path_length_m': round(float(np.sum(np.linalg.norm(np.diff(pos, axis=0),
-                                                                axis=1))), 4),
+            'path_length_m': round(length, 4),
             'wall_time_s': round(wall, 3),
             'mean_step_ms': round(float(np.mean(self.cycle_ms)), 3) if self.cycle_ms else None,
             'medium_switches': sum(1 for a, b in zip(known, known[1:]) if a != b),
