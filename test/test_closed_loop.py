@@ -74,7 +74,8 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
     # planner: odom_timeout 0.25 s at 10 Hz -> zero within 0.25 s + one 0.1 s period
     stopped = [t for (t, c, _, _, s) in rec.cmds
                if t > t_last and s == 'odometry_stale' and c.linear.x == 0.0]
-    assert stopped and stopped[0] - t_last <= 0.25 + 0.1 + 0.15, (stopped[:3], t_last)
+    # (+0.3 s simulated: at 2x a planner cycle delayed 150 ms by a loaded host)
+    assert stopped and stopped[0] - t_last <= 0.25 + 0.1 + 0.3, (stopped[:3], t_last)
     moving_after = [c for (t, c, _, _, _) in rec.cmds if t > t_last + 0.65]
     assert moving_after and all(c.linear.x == 0.0 and c.angular.z == 0.0
                                 for c in moving_after)

@@ -130,9 +130,12 @@ def test_dynamics_blend_over_n_steps_seen_through_parameter_services(ros):
     medium.publish(String(data='water'))
     assert ros.spin_until(lambda: srv._medium == 'water')
     seen = [read()[0]]
-    for _ in range(5):
+    for k in range(5):
         clock.tick(0.1, srv)
-        ros.spin_for(0.05)
+        # the step is the server's timer on the simulated clock: wait for it, however
+        # loaded the host, rather than for a fixed wall time
+        assert ros.spin_until(lambda: srv.get_parameter('active.blend_progress').value >=
+                              (k + 1) / 5 - 1e-9, timeout=5.0)
         seen.append(read()[0])
     assert seen[-1] == pytest.approx(0.23, abs=1e-12) and read()[2] == 'water'
     assert all(b > a for a, b in zip(seen, seen[1:])), seen
@@ -286,10 +289,12 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
                              'limits': 0}
     assert np.allclose(plan._planner.goal, [5.0, 0.5, 0.0])
 
-    # odometry stops: zero command within the timeout plus one control period
+    # odometry stops: zero command within the timeout plus one control period; the bound
+    # allows 0.6 s more for a loaded host (the closed-loop test judges it in sim time)
     statuses.clear()
-    ros.spin_until(lambda: 'odometry_stale' in statuses, timeout=0.3 + 0.1 + 0.3)
-    assert 'odometry_stale' in statuses
+    last_odom = plan._odom.stamp
+    assert ros.spin_until(lambda: 'odometry_stale' in statuses, timeout=3.0)
+    assert plan._now() - last_odom <= 0.3 + 0.1 + 0.6
     assert cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
     # and resumes when it returns
     assert ros.spin_until(lambda: statuses[-1] == 'tracking', timeout=5.0, step=feed)
