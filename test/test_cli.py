@@ -64,14 +64,38 @@ def test_plot_is_written(tmp_path):
 @pytest.mark.parametrize('args, words', [
     (['--method', 'teleport'], "invalid choice: 'teleport'"),
     (['--world', 'no_such_world'], 'cannot read'),
-    (['--max-time', '-3'], '--max-time must be > 0'),
+    (['--max-time', '-3'], '--max-time must be a finite number > 0'),
+    (['--max-time', 'inf'], '--max-time must be a finite number > 0'),
     (['--max-time', 'soon'], 'invalid float value'),
+    (['--seed', '-1'], '--seed must be a non-negative integer'),
+    (['--sensor-noise', 'inf'], '--sensor-noise must be a finite number >= 0'),
+    (['--pressure-noise', 'nan'], '--pressure-noise must be a finite number >= 0'),
+    (['--plot', '/nonexistent/dir/run.png'], 'does not exist'),
+    (['--plot', 'run.txt'], 'must end in .png'),
 ])
 def test_bad_arguments_exit_2_with_one_line(args, words):
     out = simulate(*args)
     assert out.returncode == 2
     err = out.stderr.strip().splitlines()
     assert len(err) == 1 and words in err[0], out.stderr
+
+
+@pytest.mark.parametrize('option, content, words', [
+    ('--world', b'\xff\xfe\x00garbage\x80', 'not UTF-8 text (byte 0xff at offset 0)'),
+    ('--world', 'name: x # caf\xe9\n'.encode('latin-1'), 'not UTF-8 text'),
+    ('--world', ('a: ' + '[' * 20000 + ']' * 20000).encode(), 'nested too deeply'),
+    ('--params', b'/**:\n  ros__parameters: 5\n', 'ros__parameters must be a mapping'),
+    ('--params', b'/**:\n  ros__parameters: [1, 2]\n', 'got list'),
+    ('--params', b'\x00\xff\x80', 'not UTF-8 text'),
+    ('--params', ('a: ' + '[' * 20000 + ']' * 20000).encode(), 'nested too deeply'),
+])
+def test_hostile_files_exit_2_with_one_line_naming_the_file(tmp_path, option, content, words):
+    path = tmp_path / 'hostile.yaml'
+    path.write_bytes(content)
+    out = simulate(option, str(path), '--profile', 'ideal', '--max-time', '1')
+    assert out.returncode == 2, out.stderr
+    err = out.stderr.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and 'hostile.yaml' in err[0], out.stderr
 
 
 def test_broken_world_file_exits_2_naming_the_key(tmp_path):

@@ -407,7 +407,11 @@ def ros_parameters(doc: Any, source: str) -> Dict[str, Any]:
     found = False
     for value in doc.values():
         if isinstance(value, Mapping) and 'ros__parameters' in value:
-            out.update(flatten(value['ros__parameters'] or {}))
+            params = value['ros__parameters'] or {}
+            if not isinstance(params, Mapping):
+                raise ValueError(f'{source}: ros__parameters must be a mapping of parameter '
+                                 f'names to values, got {type(params).__name__}')
+            out.update(flatten(params))
             found = True
     return out if found else flatten(doc)
 
@@ -438,14 +442,8 @@ def resolve(specs: Iterable[ParamSpec], values: Mapping[str, Any], source: str,
 
 def load_params_file(path: str) -> Dict[str, Any]:
     """Read a ROS 2 parameter YAML file into flat {dotted name: value}."""
-    try:
-        with open(path, 'r', encoding='utf-8') as f:
-            doc = yaml.safe_load(f)
-    except OSError as e:
-        raise ValueError(f'{path}: cannot read: {e.strerror or e}') from None
-    except yaml.YAMLError as e:
-        raise ValueError(f'{path}: not valid YAML ({e})') from None
-    return ros_parameters(doc or {}, path)
+    from .yaml_files import load_yaml_file
+    return ros_parameters(load_yaml_file(path) or {}, path)
 
 
 def build(cls, values: Mapping[str, Any], prefix: str = ''):

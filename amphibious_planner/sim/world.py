@@ -16,9 +16,9 @@ import os
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
-import yaml
 
 from ..core.medium_detector import GRAVITY
+from ..core.yaml_files import load_yaml_text, read_text, YamlFileError
 
 #: Water density, kg/m^3, for the hydrostatic pressure (gravity: the detector's).
 WATER_DENSITY = 1000.0
@@ -288,10 +288,9 @@ def load_world(path: str) -> World:
     """
     source = os.path.basename(path)
     try:
-        with open(path, 'r', encoding='utf-8') as f:
-            text = f.read()
-    except OSError as e:
-        raise WorldError(source, '<file>', f'cannot read: {e.strerror or e}') from None
+        text = read_text(path, source)
+    except YamlFileError as e:
+        raise WorldError(source, '<file>', str(e).split(': ', 1)[1]) from None
     return parse_world(text, source=source,
                        default_name=os.path.splitext(os.path.basename(path))[0])
 
@@ -300,12 +299,9 @@ def parse_world(text: str, source: str = '<string>', default_name: str = 'world'
     """Parse and validate world-file YAML text (see :func:`load_world`)."""
     r = _Reader(source)
     try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, 'problem_mark', None)
-        where = f'line {mark.line + 1}' if mark is not None else '<yaml>'
-        raise WorldError(source, where, f'not valid YAML ({getattr(e, "problem", e)})') \
-            from None
+        doc = load_yaml_text(text, source)
+    except YamlFileError as e:
+        raise WorldError(source, '<file>', str(e).split(': ', 1)[1]) from None
     if doc is None:
         r.fail('<file>', 'empty world file')
     return world_from_document(doc, source, default_name)

@@ -33,7 +33,7 @@ import sys
 import time
 from typing import Dict, List, Optional
 
-from .common import ArgumentParser, fail, load_world_arg, UsageError
+from .common import ArgumentParser, check_output_file, fail, load_world_arg, UsageError
 from ..resources import config_path, world_path
 from ..sim.profiles import PROFILES
 from ..sim.sensors import ROBOT_SENSOR_TRANSFORMS
@@ -168,6 +168,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             raise UsageError('--use-sim-time goes with --no-sim (the simulator always '
                              'runs the nodes on its clock)')
         world = None if args.no_sim else load_world_arg(args.world)
+        check_output_file('--plot', args.plot)
         if args.record:
             folder = os.path.dirname(os.path.abspath(args.record))
             if not os.path.isdir(folder):

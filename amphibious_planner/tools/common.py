@@ -6,6 +6,7 @@ parameter file, argument), as DESIGN.md asks of ``simulate``.
 """
 
 import argparse
+import os
 import sys
 from typing import Any, Dict, NoReturn, Optional
 
@@ -63,6 +64,24 @@ def load_world_arg(name: Optional[str]) -> World:
         return load_world(world_path(name))
     except WorldError as e:
         raise UsageError(str(e)) from None
+
+
+PLOT_FORMATS = ('.png', '.svg', '.pdf')
+
+
+def check_output_file(option: str, path: Optional[str], suffixes=PLOT_FORMATS) -> None:
+    """
+    Refuse an output file before the run, not after it: UsageError unless ``path``'s folder
+    exists and its name ends in one of ``suffixes``.
+    """
+    if not path:
+        return
+    if not path.lower().endswith(tuple(suffixes)):
+        raise UsageError(f'{option} {path}: the file name must end in '
+                         f'{", ".join(suffixes)}')
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise UsageError(f'{option} {path}: folder {folder} does not exist')
 
 
 def fail(prog: str, error: Exception) -> NoReturn:

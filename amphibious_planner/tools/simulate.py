@@ -17,8 +17,8 @@ import json
 import sys
 from typing import List, Optional
 
-from .common import (add_config_arguments, ArgumentParser, fail, load_configs,
-                     load_world_arg, UsageError)
+from .common import (add_config_arguments, ArgumentParser, check_output_file, fail,
+                     load_configs, load_world_arg, UsageError)
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 from ..sim.mjcf import MjcfError
 from ..sim.profiles import PROFILES
@@ -56,15 +56,22 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         for name in ('max_time', 'sensor_range'):
             v = getattr(args, name)
-            if v is not None and not v > 0:
-                raise UsageError(f'--{name.replace("_", "-")} must be > 0, got {v}')
+            if v is not None and not 0 < v < 1e9:
+                raise UsageError(f'--{name.replace("_", "-")} must be a finite number > 0, '
+                                 f'got {v}')
+        for name in ('sensor_noise', 'pressure_noise'):
+            v = getattr(args, name)
+            if not 0 <= v < 1e9:
+                raise UsageError(f'--{name.replace("_", "-")} must be a finite number >= 0, '
+                                 f'got {v}')
+        if not 0 <= args.seed < 2 ** 63:
+            raise UsageError(f'--seed must be a non-negative integer, got {args.seed}')
+        check_output_file('--plot', args.plot)
         if args.transition_steps is not None and args.transition_steps < 0:
             raise UsageError('--transition-steps must be >= 0')
         if args.profile != 'ideal' and args.method in POINT_METHODS:
             raise UsageError(f'--method {args.method} moves a point robot: use it with '
                              '--profile ideal')
-        if args.sensor_noise < 0 or args.pressure_noise < 0:
-            raise UsageError('noise must be >= 0')
         world = load_world_arg(args.world)
         cfg = load_configs(args)
     except UsageError as e:
