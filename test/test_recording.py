@@ -31,7 +31,8 @@ def test_a_recorded_run_decodes_on_every_channel(tmp_path):
         info = reader.get_summary()
         assert {c.topic: info.schemas[c.schema_id].name for c in info.channels.values()} == \
             TOPICS
-        assert all(c.message_encoding == 'cdr' for c in info.channels.values())
+        assert all(c.message_encoding == 'cdr' and 'offered_qos_profiles' in c.metadata
+                   for c in info.channels.values())
         assert info.statistics.message_count == sum(counts.values())
         decoded, clock, media = {}, [], []
         for schema, channel, message, msg in reader.iter_decoded_messages():

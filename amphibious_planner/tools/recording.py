@@ -122,7 +122,7 @@ class Recorder:
             resolved = node.resolve_topic_name(topic)
             channel = self._writer.register_channel(
                 topic=resolved, message_encoding='cdr', schema_id=schemas[msg_type],
-                metadata={'offered_qos_profiles': ''})
+                metadata={'offered_qos_profiles': '[]'})   # the profile's required key
             self.counts[resolved] = 0
             self._subs.append(node.create_subscription(
                 msg_type, topic, self._callback(channel, resolved), qos, raw=True))
