@@ -220,10 +220,8 @@ def test_detector_rejects_inverted_band(ros):
     assert not r.successful and 'exit_water_depth' in r.reason
 
 
-def test_planner_callbacks_stop_reasons_and_commands(ros):
-    ros.add(DynamicsServer(context=ros.context))
-    plan = ros.add(Planner(context=ros.context, parameter_overrides=[
-        Parameter('odom_timeout', Parameter.Type.DOUBLE, 0.3)]))
+def _stand_in_stack(ros):
+    """A robot stack around one planner: (cmds, statuses, odom, cloud, goal, medium)."""
     drv = ros.add(ros_node_wall(ros, 'driver'))
     cmds, statuses = [], []
     drv.create_subscription(Twist, 'cmd_vel', lambda m: cmds.append(m), qos.COMMAND)
@@ -233,6 +231,14 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     cloud = drv.create_publisher(PointCloud2, 'obstacles', qos.SENSOR)
     goal = drv.create_publisher(PoseStamped, 'goal_pose', 10)
     medium = drv.create_publisher(String, 'medium', qos.LATCHED)
+    return cmds, statuses, odom, cloud, goal, medium
+
+
+def test_planner_callbacks_stop_reasons_and_commands(ros):
+    ros.add(DynamicsServer(context=ros.context))
+    plan = ros.add(Planner(context=ros.context, parameter_overrides=[
+        Parameter('odom_timeout', Parameter.Type.DOUBLE, 0.3)]))
+    cmds, statuses, odom, cloud, goal, medium = _stand_in_stack(ros)
     wall = np.stack([np.full(40, 2.0), np.linspace(-1, 1, 40), np.zeros(40)], axis=1)
 
     def feed():
@@ -303,14 +309,7 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
 def test_rejected_goals_and_unplaceable_obstacles_say_why_on_the_status(ros):
     ros.add(DynamicsServer(context=ros.context))
     plan = ros.add(Planner(context=ros.context))
-    drv = ros.add(ros_node_wall(ros, 'driver'))
-    statuses = []
-    drv.create_subscription(String, 'planner/status', lambda m: statuses.append(m.data), 10)
-    odom = drv.create_publisher(type(state_to_odom(np.zeros(3), 0, 0, 0, 0, sec_to_stamp(0),
-                                                   'odom', 'base_link')), 'odom', qos.SENSOR)
-    cloud = drv.create_publisher(PointCloud2, 'obstacles', qos.SENSOR)
-    goal = drv.create_publisher(PoseStamped, 'goal_pose', 10)
-    medium = drv.create_publisher(String, 'medium', qos.LATCHED)
+    _, statuses, odom, cloud, goal, medium = _stand_in_stack(ros)
     medium.publish(String(data='land'))
     wall = np.stack([np.full(40, 2.0), np.linspace(-1, 1, 40), np.zeros(40)], axis=1)
 
