@@ -221,7 +221,7 @@ def test_detector_rejects_inverted_band(ros):
 
 
 def _stand_in_stack(ros):
-    """A robot stack around one planner: (cmds, statuses, odom, cloud, goal, medium)."""
+    """Stand in for the robot stack around one planner: (cmds, statuses, odom, ...)."""
     drv = ros.add(ros_node_wall(ros, 'driver'))
     cmds, statuses = [], []
     drv.create_subscription(Twist, 'cmd_vel', lambda m: cmds.append(m), qos.COMMAND)

@@ -71,8 +71,10 @@ PLOT_FORMATS = ('.png', '.svg', '.pdf')
 
 def check_output_file(option: str, path: Optional[str], suffixes=PLOT_FORMATS) -> None:
     """
-    Refuse an output file before the run, not after it: UsageError unless ``path``'s folder
-    exists and its name ends in one of ``suffixes``.
+    Refuse an output file before the run, not after it.
+
+    :raises UsageError: unless ``path``'s folder exists and its name ends in one of
+        ``suffixes``.
     """
     if not path:
         return
