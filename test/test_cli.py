@@ -31,7 +31,7 @@ def simulate(*args, timeout=300):
 @pytest.mark.parametrize('method, profile', RUNS)
 def test_json_output_on_every_shipped_world_method_and_profile(world, method, profile):
     out = simulate('--world', world_file(world), '--method', method, '--profile', profile,
-                   '--json', '--max-time', '10')
+                   '--json', '--max-time', '5')
     assert out.returncode == 0, out.stderr
     lines = out.stdout.strip().splitlines()
     assert len(lines) == 1

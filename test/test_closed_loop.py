@@ -102,12 +102,29 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
                                       for (t, c, _, _, _) in rec.cmds), timeout=20.0)
 
 
+#: land to water in about a minute simulated (the demo takes two)
+SHORT_CROSSING = '''name: short_crossing
+start: {position: [0.0, 0.0, 0.0], yaw: 0.0}
+goal:  {position: [5.0, 0.5, -0.6], tolerance: 0.2}
+robot: {radius: 0.3}
+obstacles:
+  - {type: cylinder, center: [1.6, 0.1], radius: 0.25}
+water:
+  polygon: [[2.5, -10.0], [30.0, -10.0], [30.0, 10.0], [2.5, 10.0]]
+  depth: 3.0
+  shore_slope: 0.5
+'''
+
+
 def test_two_namespaced_robots_in_one_domain_both_reach_their_goals(tmp_path):
     # two bring-ups side by side in one domain: each keeps its simulated clock in its
     # namespace (/fish1/clock, /fish2/clock), so neither sees the other's clock jump back;
     # the names are what this checks: the ideal profile (the robot one is the demo's test)
     env = ros_env(fresh_domain())
+    world = tmp_path / 'short_crossing.yaml'
+    world.write_text(SHORT_CROSSING)
     procs = {ns: subprocess.Popen([executable('bringup'), '--namespace', ns, '--until-goal',
+                                   '--world', str(world),
                                    '--profile', 'ideal', '--real-time-factor', str(RTF),
                                    '--timeout', '200', '--json'],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -122,7 +139,7 @@ def test_two_namespaced_robots_in_one_domain_both_reach_their_goals(tmp_path):
         assert set(summary['exit_codes'].values()) == {0}
         # the ground truth came over the absolute /diagnostics, kept for this namespace
         assert summary['min_clearance_m'] is not None and summary['min_clearance_m'] > 0.0
-        assert summary['path_length_m'] > 10.0            # it moved the whole way
+        assert summary['path_length_m'] > 4.0             # it moved the whole way
         # the nodes really were under the namespace (rclpy names their loggers ns.node),
         # and no node saw a clock jump back
         for node in ('planner', 'fish_sim', 'environment_detector'):

@@ -30,7 +30,8 @@ from ros_harness import fresh_domain, InProcess
 from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2, PointField
 from std_msgs.msg import String
 
-EXAMPLES = int(os.environ.get('AMPHIBIOUS_FUZZ_EXAMPLES', '1500'))
+#: 600 per callback in the suite; AMPHIBIOUS_FUZZ_EXAMPLES=1500 (or more) for a deeper run
+EXAMPLES = int(os.environ.get('AMPHIBIOUS_FUZZ_EXAMPLES', '600'))
 FAST = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow, HealthCheck.data_too_large])

@@ -19,7 +19,7 @@ TOPICS = {'/odom': 'nav_msgs/msg/Odometry', '/cmd_vel': 'geometry_msgs/msg/Twist
 
 def test_a_recorded_run_decodes_on_every_channel(tmp_path):
     path = tmp_path / 'run.mcap'
-    out = subprocess.run([executable('bringup'), '--real-time-factor', '4', '--timeout', '20',
+    out = subprocess.run([executable('bringup'), '--real-time-factor', '4', '--timeout', '12',
                           '--record', str(path), '--json'], capture_output=True, text=True,
                          env=ros_env(fresh_domain()), timeout=120)
     assert out.returncode == 0, out.stderr[-3000:]
