@@ -6,6 +6,7 @@ and records cmd_vel, medium, the dynamics server's active limits (parameter even
 planner status, diagnostics and the simulator's ground truth.
 """
 
+import os
 import time
 
 from amphibious_planner.nodes import diagnostics, qos
@@ -23,6 +24,9 @@ from ros_harness import executable, fresh_domain, InProcess, Processes, ros_env
 from std_msgs.msg import String
 
 RTF = 4.0
+#: a one-minute land-to-water world for tests about the graph, not the planning
+SHORT_CROSSING = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'worlds',
+                              'short_crossing.yaml')
 LIMIT_KEYS = ('max_speed', 'min_speed', 'max_yaw_rate', 'max_heave_speed')
 
 
@@ -137,8 +141,9 @@ def loop_context(tmp_path, profile='robot'):
     started = []
     default_profile = profile
 
-    def start(ns='', fish_args=(), rtf=RTF, profile=default_profile):
-        procs = start_loop(tmp_path, env, ns, fish_args=fish_args, rtf=rtf, profile=profile)
+    def start(ns='', fish_args=(), rtf=RTF, profile=default_profile, world='amphibious_demo'):
+        procs = start_loop(tmp_path, env, ns, world=world, fish_args=fish_args, rtf=rtf,
+                           profile=profile)
         started.append(procs)
         return procs
     yield ros, start

@@ -14,7 +14,7 @@ KEYS = {'medium', 'points', 'rollouts', 'horizon_s', 'median_ms', 'p90_ms', 'p99
 
 def test_bench_step_quick_json_shape_and_files(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'step',
-                          '--quick', '--json', '--out', str(tmp_path), '--reps', '2'],
+                          '--quick', '--json', '--out', str(tmp_path), '--reps', '1'],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)

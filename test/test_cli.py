@@ -27,11 +27,26 @@ def simulate(*args, timeout=300):
                           capture_output=True, text=True, timeout=timeout)
 
 
+def simulate_here(capsys, *args):
+    """Run ``simulate``'s main in this process (the same code without a process start)."""
+    from amphibious_planner.tools.simulate import main
+    try:
+        code = main(list(args))
+    except SystemExit as e:
+        code = e.code
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, out.out, out.err)
+
+
 @pytest.mark.parametrize('world', shipped_worlds())
 @pytest.mark.parametrize('method, profile', RUNS)
-def test_json_output_on_every_shipped_world_method_and_profile(world, method, profile):
-    out = simulate('--world', world_file(world), '--method', method, '--profile', profile,
-                   '--json', '--max-time', '5')
+def test_json_output_on_every_shipped_world_method_and_profile(world, method, profile,
+                                                              capsys):
+    # the executable itself on the demo world; the same main in this process elsewhere
+    run = simulate if world == 'amphibious_demo' else \
+        (lambda *a: simulate_here(capsys, *a))
+    out = run('--world', world_file(world), '--method', method, '--profile', profile,
+              '--json', '--max-time', '5')
     assert out.returncode == 0, out.stderr
     lines = out.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -154,12 +169,12 @@ UNSEEN = {
 
 
 @pytest.mark.parametrize('name', sorted(UNSEEN))
-def test_unseen_worlds_run_for_every_method(name, tmp_path):
+def test_unseen_worlds_run_for_every_method(name, tmp_path, capsys):
     path = tmp_path / f'{name}.yaml'
     path.write_text(UNSEEN[name])
     for method, profile in RUNS:
-        out = simulate('--world', str(path), '--method', method, '--profile', profile,
-                       '--json')
+        out = simulate_here(capsys, '--world', str(path), '--method', method, '--profile',
+                            profile, '--json')
         assert out.returncode == 0, out.stderr
         doc = json.loads(out.stdout)
         assert not doc['collided']

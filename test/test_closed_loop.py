@@ -11,7 +11,8 @@ import math
 import subprocess
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from loop_harness import LIMIT_KEYS, loop_context, Recorder, RTF, run_until, within
+from loop_harness import (LIMIT_KEYS, loop_context, Recorder, RTF, run_until,
+                          SHORT_CROSSING, within)
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -102,27 +103,12 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
                                       for (t, c, _, _, _) in rec.cmds), timeout=20.0)
 
 
-#: land to water in about a minute simulated (the demo takes two)
-SHORT_CROSSING = '''name: short_crossing
-start: {position: [0.0, 0.0, 0.0], yaw: 0.0}
-goal:  {position: [5.0, 0.5, -0.6], tolerance: 0.2}
-robot: {radius: 0.3}
-obstacles:
-  - {type: cylinder, center: [1.6, 0.1], radius: 0.25}
-water:
-  polygon: [[2.5, -10.0], [30.0, -10.0], [30.0, 10.0], [2.5, 10.0]]
-  depth: 3.0
-  shore_slope: 0.5
-'''
-
-
 def test_two_namespaced_robots_in_one_domain_both_reach_their_goals(tmp_path):
     # two bring-ups side by side in one domain: each keeps its simulated clock in its
     # namespace (/fish1/clock, /fish2/clock), so neither sees the other's clock jump back;
     # the names are what this checks: the ideal profile (the robot one is the demo's test)
     env = ros_env(fresh_domain())
-    world = tmp_path / 'short_crossing.yaml'
-    world.write_text(SHORT_CROSSING)
+    world = SHORT_CROSSING
     procs = {ns: subprocess.Popen([executable('bringup'), '--namespace', ns, '--until-goal',
                                    '--world', str(world),
                                    '--profile', 'ideal', '--real-time-factor', str(RTF),

@@ -62,10 +62,14 @@ def test_installed_executable_starts_a_node_on_the_graph(install, tmp_path):
         found = ros.spin_until(lambda: ('fish_sim', '/') in
                                probe.get_node_names_and_namespaces(), timeout=20.0)
         assert found, procs.tail('fish_sim')
-        time.sleep(0.5)
+        # the node is on the graph before its constructor ends (world, plant): wait for it
+        deadline = time.monotonic() + 20.0
+        while 'world amphibious_demo' not in open(procs.logs['fish_sim']).read() and \
+                time.monotonic() < deadline:
+            time.sleep(0.2)
         assert procs.alive()['fish_sim'] is None
-        log = open(procs.logs['fish_sim']).read()
-        assert 'world amphibious_demo' in log
+        assert 'world amphibious_demo' in open(procs.logs['fish_sim']).read(), \
+            procs.tail('fish_sim')
         # ... and it is the install space's code, not the source checkout's
         where = subprocess.run([sys.executable, '-c', 'import amphibious_planner.resources as '
                                 'r; print(r.__file__); print(r.share_dir())'], env=env,

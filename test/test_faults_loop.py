@@ -13,7 +13,8 @@ import signal
 from amphibious_planner.core.parameters import load_params_file
 from amphibious_planner.resources import config_path
 from diagnostic_msgs.msg import DiagnosticStatus
-from loop_harness import LIMIT_KEYS, loop_context, Recorder, run_until, within
+from loop_harness import (LIMIT_KEYS, loop_context, Recorder, run_until, SHORT_CROSSING,
+                          within)
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -52,15 +53,16 @@ def finite_and_within(rec, t_from=-math.inf, lag=1.0):
 
 def test_noisy_spiking_pressure_no_chatter_then_sensor_loss_keeps_medium(loop):
     ros, start = loop
-    procs = start(fish_args=['-p', 'pressure_noise_std:=300.0',
-                             '-p', 'pressure_spike_probability:=0.05',
-                             '-p', 'pressure_spike_pa:=50000.0'])
-    rec = Recorder(ros, '', GOAL)
+    # the graph and the detector are under test, not the route: the one-minute crossing
+    procs = start(world=SHORT_CROSSING, fish_args=['-p', 'pressure_noise_std:=300.0',
+                                                   '-p', 'pressure_spike_probability:=0.05',
+                                                   '-p', 'pressure_spike_pa:=50000.0'])
+    rec = Recorder(ros, '', (5.0, 0.5, -0.6))
     assert run_until(ros, rec, procs, lambda: 'goal_reached' in rec.statuses, 150), \
         (rec.statuses[-5:], procs.tail('environment_detector'))
     assert [m for m in rec.media if m != 'unknown'] == ['land', 'water'], rec.media
     assert rec.truth['collisions'] == '0'
-    assert finite_and_within(rec) > 300
+    assert finite_and_within(rec) > 150
     # the sensor goes silent: the medium is kept, the detector warns
     client = AsyncParameterClient(rec.node, 'fish_sim')
     assert client.wait_for_services(timeout_sec=10.0)

@@ -1,9 +1,10 @@
 """
 Soak: the closed loop over DDS through four goals back and forth across the shore.
 
-The four executables are asked for 8x real time on the demo world in the ideal profile:
+The four executables are asked for 8x real time on a short crossing world
+(``test/worlds/short_crossing.yaml``) in the ideal profile:
 the soak is about the ROS graph over a long run (memory, stalls, medium switches, every
-goal in turn), about five simulated minutes.  The test sends the next goal each time the
+goal in turn), about four simulated minutes.  The test sends the next goal each time the
 planner reports goal_reached and ends when the last is reached: its length is set by
 simulated time, not by how fast the host runs the loop (two cores give it 2.3-2.6x); the
 wall-clock limit only catches a loop that stops advancing.  The robot profile's closed
@@ -16,12 +17,12 @@ The figures are written to ``soak.json`` in the test's folder and printed.
 
 import json
 
-from loop_harness import loop_context, Recorder, run_until
+from loop_harness import loop_context, Recorder, run_until, SHORT_CROSSING
 import pytest
 
 RTF = 8.0
 WALL_LIMIT_S = 1200.0           # a loop slower than real time over the whole round: stalled
-GOALS = [(1.0, -1.0, 0.0), (10.0, -2.0, -1.0), (3.0, 3.0, 0.0), (14.0, 0.0, -2.0)]
+GOALS = [(1.0, -1.0, 0.0), (5.0, 0.5, -0.6), (0.5, 1.0, 0.0), (5.5, -1.0, -1.0)]
 LEG_BUDGET_S = 300.0            # simulated seconds per goal (the longest leg takes ~150)
 MEMORY_BOUND_MB = 25.0
 WARM_UP_S = 120.0               # simulated; memory growth is judged after it
@@ -43,7 +44,7 @@ def rss_mb(pid: int) -> float:
 
 def test_soak_four_goals_across_the_shore(loop, tmp_path):
     ros, start = loop
-    procs = start(rtf=RTF, profile='ideal')
+    procs = start(rtf=RTF, profile='ideal', world=SHORT_CROSSING)
     rec = Recorder(ros, '', GOALS[0])
     legs, memory = [], []
     leg_start, seen = 0.0, 0
