@@ -40,8 +40,8 @@ def simulate_here(capsys, *args):
 
 @pytest.mark.parametrize('world', shipped_worlds())
 @pytest.mark.parametrize('method, profile', RUNS)
-def test_json_output_on_every_shipped_world_method_and_profile(world, method, profile,
-                                                              capsys):
+def test_json_output_on_every_shipped_world_method_and_profile(
+        world, method, profile, capsys):
     # the executable itself on the demo world; the same main in this process elsewhere
     run = simulate if world == 'amphibious_demo' else \
         (lambda *a: simulate_here(capsys, *a))
