@@ -37,7 +37,7 @@ class Recorder:
         # the namespaced simulator's clock is <ns>/clock (bringup.namespace_arguments)
         self.node = ros.add(rclpy.create_node(
             'recorder', namespace=ns, context=ros.context,
-            cli_args=['--ros-args', '-r', '/clock:=clock'] if ns else None,
+            cli_args=['--ros-args', *namespace_arguments(ns)] if ns else None,
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)]))
         n = self.node
         self.ns = ns

@@ -14,18 +14,23 @@ import yaml
 class YamlFileError(ValueError):
     """A YAML file that cannot be read; the message names the file and the reason."""
 
+    def __init__(self, source: str, reason: str):
+        self.source = source
+        self.reason = reason
+        super().__init__(f'{source}: {reason}')
+
 
 def load_yaml_text(text: str, source: str) -> Any:
     """Parse YAML text; :class:`YamlFileError` for invalid or too deeply nested YAML."""
     try:
         return yaml.safe_load(text)
     except RecursionError:
-        raise YamlFileError(f'{source}: nested too deeply to be a world or parameter '
+        raise YamlFileError(source, 'nested too deeply to be a world or parameter '
                             'file') from None
     except yaml.YAMLError as e:
         mark = getattr(e, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise YamlFileError(f'{source}: not valid YAML{where} '
+        raise YamlFileError(source, f'not valid YAML{where} '
                             f'({getattr(e, "problem", None) or e})') from None
 
 
@@ -35,11 +40,11 @@ def read_text(path: str, source: str) -> str:
         with open(path, 'rb') as f:
             data = f.read()
     except OSError as e:
-        raise YamlFileError(f'{source}: cannot read: {e.strerror or e}') from None
+        raise YamlFileError(source, f'cannot read: {e.strerror or e}') from None
     try:
         return data.decode('utf-8')
     except UnicodeDecodeError as e:
-        raise YamlFileError(f'{source}: not UTF-8 text (byte 0x{data[e.start]:02x} at '
+        raise YamlFileError(source, f'not UTF-8 text (byte 0x{data[e.start]:02x} at '
                             f'offset {e.start}); save it as UTF-8') from None
 
 

@@ -250,13 +250,11 @@ class Planner(Node):
         self._reject('goal', why)
         self._status_pub.publish(String(data=f'goal_rejected: {why}'))
 
-    def _frame_ok(self, kind: str, frame: str, allow_body: bool = True) -> bool:
+    def _in_odom_frame(self, kind: str, frame: str) -> bool:
         odom = self.get_parameter('odom_frame').value
-        base = self.get_parameter('base_frame').value
-        if frame == odom or (allow_body and frame == base):
+        if frame == odom:
             return True
-        self._reject(kind, f'frame {frame!r} is neither {odom!r}'
-                     + (f' nor {base!r}' if allow_body else ''))
+        self._reject(kind, f'frame {frame!r} is not the odometry frame {odom!r}')
         return False
 
     # ------------------------------------------------------------------ parameters
@@ -291,7 +289,7 @@ class Planner(Node):
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
-        if not self._frame_ok('odom', msg.header.frame_id, allow_body=False):
+        if not self._in_odom_frame('odom', msg.header.frame_id):
             return
         try:
             self._odom.value = odom_to_state(msg)

@@ -290,7 +290,7 @@ def load_world(path: str) -> World:
     try:
         text = read_text(path, source)
     except YamlFileError as e:
-        raise WorldError(source, '<file>', str(e).split(': ', 1)[1]) from None
+        raise WorldError(source, '<file>', e.reason) from None
     return parse_world(text, source=source,
                        default_name=os.path.splitext(os.path.basename(path))[0])
 
@@ -301,7 +301,7 @@ def parse_world(text: str, source: str = '<string>', default_name: str = 'world'
     try:
         doc = load_yaml_text(text, source)
     except YamlFileError as e:
-        raise WorldError(source, '<file>', str(e).split(': ', 1)[1]) from None
+        raise WorldError(source, '<file>', e.reason) from None
     if doc is None:
         r.fail('<file>', 'empty world file')
     return world_from_document(doc, source, default_name)

@@ -301,6 +301,16 @@ def write_outputs(result: Dict, out: str) -> List[str]:
     return [csv_path, png]
 
 
+def _barn_data(args) -> Optional[str]:
+    """Return the BARN file ``--barn-data`` and the environment choose (None: generated)."""
+    from .bench_worlds import find_barn_data
+    try:
+        return find_barn_data(args.barn_data)
+    except FileNotFoundError as e:
+        fail('bench', UsageError(f'{e} (--barn-data or AMPHIBIOUS_BARN: a barn_train.npz, '
+                                 'or "generated" for the project\'s own BARN-style worlds)'))
+
+
 def quality(args) -> Dict:
     """Run the quality suite and write its CSV, JSON-ready summary and plots."""
     from .bench_quality import BARN_TIME_LIMIT_S, plot_quality, run_quality, summarise
@@ -327,12 +337,8 @@ def quality(args) -> Dict:
                     ('--workers', args.workers)):
         if v < (1 if name in ('--steps', '--workers') else 0):
             fail('bench', UsageError(f'{name} must be positive'))
-    from .bench_worlds import find_barn_data, GENERATED_BARN
-    try:
-        barn_data = find_barn_data(args.barn_data)
-    except FileNotFoundError as e:
-        fail('bench', UsageError(f'{e} (--barn-data or AMPHIBIOUS_BARN: a barn_train.npz, '
-                                 'or "generated" for the project\'s own BARN-style worlds)'))
+    from .bench_worlds import GENERATED_BARN
+    barn_data = _barn_data(args)
     profiles = ('robot', 'ideal') if args.profile == 'both' else (args.profile,)
     runs = run_quality(per, barn, steps, args.workers, families,
                        progress=lambda i, n, w: _progress(i, n, w, False),
@@ -465,13 +471,8 @@ def _run_suite(suite: str, args) -> Dict:
         printer = _print_loop
     elif suite == 'plant':
         from .bench_plant import run_plant
-        from .bench_worlds import find_barn_data
-        try:
-            barn_data = find_barn_data(args.barn_data)
-        except FileNotFoundError as e:
-            fail('bench', UsageError(str(e)))
         result = run_plant(args.quick, lambda i, n, label: _progress(i, n, label, False),
-                           barn_data)
+                           _barn_data(args))
         result['files'] = []
         printer = _print_plant
     else:
