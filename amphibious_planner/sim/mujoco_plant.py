@@ -193,11 +193,13 @@ class MujocoPlant:
         self._yaw = _Loop(izz / drive.yaw_response_s, izz / drive.yaw_response_s * ki)
         water = world.water
         self._current = np.zeros(3) if water is None else np.asarray(water.current, float)
+        self._current_xyz = tuple(float(c) for c in self._current)
         self._surface = 0.0 if water is None else float(water.surface_z)
         self._buoyancy = WATER_DENSITY * self.body.volume * GRAVITY
         self._last_immersion = None
         # inside the (convex) water polygon: n . p >= offset for every edge's inward normal
         self._inside = None if water is None else _half_planes(water.polygon)
+        self._inside_array = None if water is None else np.array(self._inside)
         self._contacts = _Contacts()
         self._touching = False
         self._onsets = 0
@@ -210,11 +212,13 @@ class MujocoPlant:
     # ------------------------------------------------------------------ state
     def immersion(self) -> float:
         """Share of the body below the water surface, 0..1 (0 outside the water region)."""
-        p = self.data.xpos[self.fish]
+        return self._immersion(self.data.xpos[self.fish].tolist())
+
+    def _immersion(self, p) -> float:
         if not self._over_water(p):
             return 0.0
         c = self.body.half_height
-        s = (self._surface - (float(p[2]) - c)) / (2.0 * c)
+        s = (self._surface - (p[2] - c)) / (2.0 * c)
         return 0.0 if s <= 0.0 else 1.0 if s >= 1.0 else s
 
     def _medium(self, p: np.ndarray) -> str:
@@ -226,7 +230,19 @@ class MujocoPlant:
         if self._inside is None:
             return False
         x, y = float(p[0]), float(p[1])
-        return all(nx * x + ny * y >= off for nx, ny, off in self._inside)
+        for nx, ny, off in self._inside:
+            if nx * x + ny * y < off:
+                return False
+        return True
+
+    def under_water(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """(N,) bool: over the water polygon and more than ``margin`` below the surface."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        if self._inside_array is None:
+            return np.zeros(len(pts), dtype=bool)
+        h = self._inside_array
+        over = (pts[:, :2] @ h[:, :2].T >= h[:, 2]).all(axis=1)
+        return over & (pts[:, 2] < self._surface - margin)
 
     def truth(self) -> Truth:
         """Return the current ground truth."""
@@ -257,13 +273,14 @@ class MujocoPlant:
 
     def _substep(self, cmd) -> None:
         m, d = self.model, self.data
-        s = self.immersion()
+        s = self._immersion(d.xpos[self.fish].tolist())
         if s != self._last_immersion:
             self._last_immersion = s
             m.opt.density = s * WATER_DENSITY + (1.0 - s) * AIR_DENSITY
             m.opt.viscosity = s * WATER_VISCOSITY + (1.0 - s) * AIR_VISCOSITY
             m.opt.wind[:] = s * self._current
-        rot = d.xmat[self.fish]              # row-major 3x3, flat
+        rot = d.xmat[self.fish].tolist()     # row-major 3x3, flat
+        qv = d.qvel.tolist()
         # buoyancy s rho V g at the centre, which lies com_below_centre above the centre of
         # mass along the body's z axis: torque (r x F) with r = h * z_body, F = B * z_world
         lift = s * self._buoyancy
@@ -272,14 +289,13 @@ class MujocoPlant:
         fz = lift
         tx, ty, tz = h * rot[5] * lift, -h * rot[2] * lift, 0.0
         if s > 0.0:
-            fx, fy, fz = self._keel(s, rot)
+            fx, fy, fz = self._keel(s, rot, qv)
             fz += lift
         if self._engaged:
-            f, tau = self._fins(cmd, s, rot, self._contacts)
+            f, tau = self._fins(cmd, s, rot, qv, self._contacts)
             fx, fy, fz = fx + f[0], fy + f[1], fz + f[2]
             tz += tau
-        xfrc = d.xfrc_applied[self.fish]
-        xfrc[0], xfrc[1], xfrc[2], xfrc[3], xfrc[4], xfrc[5] = fx, fy, fz, tx, ty, tz
+        d.xfrc_applied[self.fish] = (fx, fy, fz, tx, ty, tz)
         self._mj.mj_step(m, d)
         self._contacts = contacts = self._read_contacts()
         if contacts.obstacle and not self._touching:
@@ -288,29 +304,27 @@ class MujocoPlant:
         if contacts.penetration > self._penetration:
             self._penetration = contacts.penetration
 
-    def _keel(self, s: float, rot):
+    def _keel(self, s: float, rot, qv):
         """Return the side fins' lift against sideslip through the water, world frame (N)."""
-        qv = self.data.qvel
-        c = self._current
-        vx, vy, vz = float(qv[0]) - s * c[0], float(qv[1]) - s * c[1], float(qv[2]) - s * c[2]
+        cx, cy, cz = self._current_xyz
+        vx, vy, vz = qv[0] - s * cx, qv[1] - s * cy, qv[2] - s * cz
         ahead = rot[0] * vx + rot[3] * vy + rot[6] * vz
         side = rot[1] * vx + rot[4] * vy + rot[7] * vz
         f = -s * math.pi * WATER_DENSITY * self.drive.fin_area * abs(ahead) * side
         return f * rot[1], f * rot[4], f * rot[7]
 
-    def _fins(self, cmd, s: float, rot, contacts: _Contacts):
+    def _fins(self, cmd, s: float, rot, qv, contacts: _Contacts):
         """Force (world frame) and yaw torque the fins deliver for ``cmd`` now."""
         dr = self.drive
         dt = self.timestep
-        qv = self.data.qvel
-        vx, vy, vz = float(qv[0]), float(qv[1]), float(qv[2])
+        vx, vy, vz = qv[0], qv[1], qv[2]
         # body-frame angular velocity -> world z component: third row of rot
-        omega_z = float(rot[6] * qv[3] + rot[7] * qv[4] + rot[8] * qv[5])
+        omega_z = rot[6] * qv[3] + rot[7] * qv[4] + rot[8] * qv[5]
         if not contacts.ground and s > 0.0:
-            cx, cy, cz = self._current
+            cx, cy, cz = self._current_xyz
             vx, vy, vz = vx - s * cx, vy - s * cy, vz - s * cz
-        ax, ay, az = float(rot[0]), float(rot[3]), float(rot[6])     # body x axis
-        sx, sy, sz = float(rot[1]), float(rot[4]), float(rot[7])     # body y axis
+        ax, ay, az = rot[0], rot[3], rot[6]     # body x axis
+        sx, sy, sz = rot[1], rot[4], rot[7]     # body y axis
         v = ax * vx + ay * vy + az * vz
         v_side = sx * vx + sy * vy + sz * vz
         traction = dr.friction * contacts.normal if contacts.ground else 0.0
@@ -347,11 +361,11 @@ class MujocoPlant:
         n = d.ncon
         if n == 0:
             return out
-        geoms = d.contact.geom
-        dists = d.contact.dist
+        geoms = d.contact.geom.tolist()
+        dists = d.contact.dist.tolist()
         fish = self.fish_geom
         for i in range(n):
-            g1, g2 = int(geoms[i, 0]), int(geoms[i, 1])
+            g1, g2 = geoms[i]
             other = g2 if g1 == fish else g1 if g2 == fish else -1
             if other < 0:
                 continue
@@ -361,5 +375,5 @@ class MujocoPlant:
                 out.ground = True
             elif self._obstacle[other] and dists[i] < 0.0:
                 out.obstacle = True
-                out.penetration = max(out.penetration, -float(dists[i]))
+                out.penetration = max(out.penetration, -dists[i])
         return out

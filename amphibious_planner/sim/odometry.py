@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-from .plant import Truth, yaw_matrix
+from .plant import Truth
 
 
 @dataclass(frozen=True)
@@ -103,18 +103,44 @@ class DeadReckoning:
         rng = self._rng
         last = self._last
         turn = (truth.yaw - last.yaw + math.pi) % (2.0 * math.pi) - math.pi
-        # the step in the body frame of the middle of the interval
-        mid_true = last.yaw + 0.5 * turn
-        tilt = yaw_matrix(-truth.yaw) @ truth.rotation
-        step_body = (yaw_matrix(mid_true) @ tilt).T @ (truth.position - last.position)
-        step_body = (1.0 + self.scale) * step_body + rng.normal(0.0, e.speed_noise, 3) * dt
+        # roll and pitch: the attitude with the heading taken out, R_z(-yaw) R
+        tilt = _rotate_rows(-truth.yaw, truth.rotation.tolist())
+        # the step in the body frame of the middle of the interval: (R_z(mid) tilt)^T dp
+        dp = (truth.position - last.position).tolist()
+        seen = _transpose_times(tilt, _rotate(-(last.yaw + 0.5 * turn), dp))
+        noise = rng.normal(0.0, e.speed_noise, 3).tolist()
+        step_body = [(1.0 + self.scale) * v + n * dt for v, n in zip(seen, noise)]
         turn_measured = turn + (self.yaw_bias + float(rng.normal(0.0, e.yaw_rate_noise))) * dt
         mid = self.yaw + 0.5 * turn_measured
-        self.position = self.position + (yaw_matrix(mid) @ tilt) @ step_body
+        moved = _rotate(mid, _times(tilt, step_body))
+        self.position = self.position + np.array(moved)
         self.yaw = (self.yaw + turn_measured + math.pi) % (2.0 * math.pi) - math.pi
         # attitude: the odometry heading with the true roll and pitch (the IMU's gravity)
-        self.rotation = yaw_matrix(self.yaw) @ tilt
-        self.linear = step_body / dt
+        self.rotation = np.array(_rotate_rows(self.yaw, tilt))
+        self.linear = np.array(step_body) / dt
         self.yaw_rate = turn_measured / dt
         self._last = truth
         self.t = truth.t
+
+
+def _rotate(yaw: float, v):
+    """R_z(yaw) v for a 3-vector (list)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+
+
+def _rotate_rows(yaw: float, m):
+    """R_z(yaw) M for a 3x3 matrix (nested lists)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [[c * a - s * b for a, b in zip(m[0], m[1])],
+            [s * a + c * b for a, b in zip(m[0], m[1])], list(m[2])]
+
+
+def _times(m, v):
+    """M v for a 3x3 matrix (nested lists) and a 3-vector."""
+    return [r[0] * v[0] + r[1] * v[1] + r[2] * v[2] for r in m]
+
+
+def _transpose_times(m, v):
+    """M^T v for a 3x3 matrix (nested lists) and a 3-vector."""
+    return [m[0][k] * v[0] + m[1][k] * v[1] + m[2][k] * v[2] for k in range(3)]
