@@ -2,6 +2,7 @@
 
 import math
 
+from amphibious_planner.core import terrain
 from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import follow_floor, RobotState
 from amphibious_planner.core.frames import (parse_sensor_transforms, quaternion_matrix,
@@ -165,3 +166,17 @@ def test_a_wall_that_left_the_field_of_view_still_stops_the_robot(params):
     # with the memory the window keeps its margin from the wall; without it drives into it
     assert closest_approach(True) >= params['planner']['dwa.safety_margin'] - 0.01
     assert closest_approach(False) < 0.0
+
+
+def test_the_closed_form_eigen_solution_matches_numpy():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(400, 3, 3))
+    cov = a @ a.transpose(0, 2, 1)
+    cov[:50, 2, :] = cov[:50, :, 2] = 0.0           # flat: a zero eigenvalue, normal z
+    vals, vec = terrain._least_spread(cov[:, 0, 0], cov[:, 0, 1], cov[:, 0, 2],
+                                      cov[:, 1, 1], cov[:, 1, 2], cov[:, 2, 2])
+    expected_vals, expected_vecs = np.linalg.eigh(cov)
+    np.testing.assert_allclose(vals, expected_vals, atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.einsum('ij,ij->i', vec, expected_vecs[:, :, 0])),
+                               1.0, atol=1e-9)
+    np.testing.assert_allclose(np.abs(vec[:50, 2]), 1.0, atol=1e-9)

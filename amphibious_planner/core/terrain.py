@@ -32,7 +32,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 from scipy.ndimage import label
-from scipy.spatial import cKDTree
+from scipy.sparse import csr_matrix
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -173,39 +173,95 @@ def floor_points(points: np.ndarray, params: TerrainParams,
     return terrain, keys[order], height[fi, fj][order]
 
 
-def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams,
-                  neighbours: int = 24) -> np.ndarray:
+def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
+                  ) -> np.ndarray:
     """
     Tell which returns lie on a surface facing up, toward the sensor: (N,) bool.
 
-    The surface normal at a return is the least-spread direction of its nearest returns
-    (within two floor cells), turned to face the sensor (a surface is seen from its front);
-    it faces up when its z component exceeds that of the steepest floor.  Where the
-    neighbours do not span a surface (too few, or all in a line: a lone row of beams far
-    out on the bottom) the normal is unknown and a return counts as up-facing when it lies
-    below the sensor.
+    The returns are binned into cubes of ``floor_cell``; the surface normal at a return is
+    the least-spread direction of the returns in its cube and the 26 around it (a
+    neighbourhood three cells wide), turned to face the sensor (a surface is seen from its
+    front); it faces up when its z component exceeds that of the steepest floor.  Where the
+    neighbourhood does not span a surface (fewer than five returns, or all in a line: a
+    lone row of beams far out on the bottom) the normal is unknown and a return counts as
+    up-facing when it lies below the sensor.  Sums of moments per cube make this linear in
+    the returns: a 2 048-beam ping costs well under a millisecond.
     """
     pts = np.asarray(points, float).reshape(-1, 3)
     below = pts[:, 2] < sensor[2]
     if len(pts) < 4:
         return below
-    k = min(neighbours, len(pts))
-    dist, idx = cKDTree(pts).query(pts, k=k, distance_upper_bound=2.0 * params.floor_cell)
-    valid = np.isfinite(dist)
-    count = valid.sum(axis=1)
-    idx = np.where(valid, idx, np.arange(len(pts))[:, None])
-    nb = pts[idx]                                               # (N, k, 3)
-    w = valid[:, :, None]
-    mean = (nb * w).sum(axis=1) / np.maximum(count, 1)[:, None]
-    d = (nb - mean[:, None, :]) * w
-    cov = np.einsum('nki,nkj->nij', d, d)
-    vals, vecs = np.linalg.eigh(cov)                            # ascending
-    normal = vecs[:, :, 0]
+    cube, inverse, width = _cubes(pts, params.floor_cell)
+    centred = pts - pts.mean(axis=0)
+    x, y, z = centred.T
+    moments = (np.ones(len(pts)), x, y, z, x * x, x * y, x * z, y * y, y * z, z * z)
+    own = np.stack([np.bincount(inverse, weights=m, minlength=len(cube)) for m in moments],
+                   axis=1)
+    offsets = ((np.arange(-1, 2)[:, None, None] * width[1] + np.arange(-1, 2)[None, :, None])
+               * width[2] + np.arange(-1, 2)[None, None, :]).ravel()
+    other = (cube[:, None] + offsets[None, :]).ravel()          # (M * 27,)
+    at = np.minimum(np.searchsorted(cube, other), len(cube) - 1)
+    there = cube[at] == other
+    rows = np.repeat(np.arange(len(cube)), len(offsets))[there]
+    near = csr_matrix((np.ones(len(rows)), (rows, at[there])), shape=(len(cube), len(cube)))
+    total = near @ own
+    count = total[:, 0]
+    mean = total[:, 1:4] / count[:, None]
+    xx, xy, xz, yy, yz, zz = (total[:, 4:] / count[:, None]).T
+    mx, my, mz = mean.T
+    cov = (xx - mx * mx, xy - mx * my, xz - mx * mz, yy - my * my, yz - my * mz, zz - mz * mz)
+    vals, normal = _least_spread(*cov)
+    normal = normal[inverse]
     toward = sensor[None, :] - pts
     normal = np.where((np.einsum('ij,ij->i', normal, toward) < 0.0)[:, None], -normal, normal)
-    planar = (count >= 5) & (vals[:, 1] > 4.0 * vals[:, 0]) & (vals[:, 1] > 0.05 * vals[:, 2])
+    v = vals[inverse]
+    planar = (count[inverse] >= 5) & (v[:, 1] > 4.0 * v[:, 0]) & (v[:, 1] > 0.05 * v[:, 2])
     steepest = 1.0 / math.sqrt(1.0 + params.floor_max_slope ** 2)
     return np.where(planar, normal[:, 2] >= steepest - 0.15, below)
+
+
+def _cubes(pts: np.ndarray, cell: float):
+    """Return (sorted keys of the occupied cubes, each point's cube, the key strides)."""
+    v = np.floor(pts / cell).astype(np.int64)
+    v -= v.min(axis=0) - 1                      # one empty cube on every side
+    width = v.max(axis=0) + 2
+    key = (v[:, 0] * width[1] + v[:, 1]) * width[2] + v[:, 2]
+    cube, inverse = np.unique(key, return_inverse=True)
+    return cube, inverse.ravel(), width
+
+
+def _least_spread(xx, xy, xz, yy, yz, zz):
+    """
+    Return the eigenvalues and the least one's eigenvector of symmetric 3x3 matrices.
+
+    The matrices are given by their six entries, (M,) each; the eigenvalues come ascending,
+    (M, 3), in closed form (trigonometric), the unit eigenvector (M, 3) as the longest cross
+    product of two rows of (A - least I).
+    """
+    q = (xx + yy + zz) / 3.0
+    off = xy * xy + xz * xz + yz * yz
+    p = np.sqrt(((xx - q) ** 2 + (yy - q) ** 2 + (zz - q) ** 2 + 2.0 * off) / 6.0)
+    safe = np.where(p > 1e-15, p, 1.0)
+    a, b, c = (xx - q) / safe, (yy - q) / safe, (zz - q) / safe
+    d, e, f = xy / safe, xz / safe, yz / safe
+    det = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
+    phi = np.arccos(np.clip(0.5 * det, -1.0, 1.0)) / 3.0
+    big = q + 2.0 * p * np.cos(phi)
+    small = q + 2.0 * p * np.cos(phi + 2.0 * math.pi / 3.0)
+    mid = 3.0 * q - big - small
+    vals = np.stack([small, mid, big], axis=1)
+    # the least eigenvector is normal to the rows of (A - small I): the longest cross product
+    r0 = np.stack([xx - small, xy, xz], axis=1)
+    r1 = np.stack([xy, yy - small, yz], axis=1)
+    r2 = np.stack([xz, yz, zz - small], axis=1)
+    crosses = np.stack([np.cross(r0, r1), np.cross(r0, r2), np.cross(r1, r2)], axis=1)
+    norms = np.linalg.norm(crosses, axis=2)
+    best = np.argmax(norms, axis=1)
+    rows = np.arange(len(best))
+    length = norms[rows, best]
+    vec = crosses[rows, best] / np.where(length > 0.0, length, 1.0)[:, None]
+    vec[length == 0.0] = (0.0, 0.0, 1.0)
+    return vals, vec
 
 
 def _on_neighbour_floor(floor: np.ndarray, flat: np.ndarray, z: np.ndarray, cell: float,
