@@ -10,9 +10,10 @@ import os
 import time
 
 from amphibious_planner.nodes import diagnostics, qos
-from amphibious_planner.resources import config_path, world_path
+from amphibious_planner.resources import world_path
 from amphibious_planner.sim.world import load_world
-from amphibious_planner.tools.bringup import namespace_arguments, profile_arguments
+from amphibious_planner.tools.bringup import (namespace_arguments, node_command, NODES,
+                                              profile_arguments)
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
@@ -97,22 +98,11 @@ class Recorder:
 def start_loop(tmp_path, env, ns='', world='amphibious_demo', fish_args=(), rtf=RTF,
                profile='robot'):
     procs = Processes(env)
-    remap = namespace_arguments(ns)
     extra = profile_arguments(profile, load_world(world_path(world)).goal_tolerance)
-    files = {'fish_sim': ['dynamics.yaml'], 'environment_detector':
-             ['environment_detector.yaml'], 'dynamics_server': ['dynamics.yaml'],
-             'planner': ['planner.yaml']}
-    for name, yamls in files.items():
-        argv = [executable(name), '--ros-args'] + remap
-        for y in yamls:
-            argv += ['--params-file', config_path(y)]
-        if name == 'fish_sim':
-            argv += ['-p', f'world:={world}', '-p', f'real_time_factor:={rtf}',
-                     *fish_args]
-        else:
-            argv += ['-p', 'use_sim_time:=true']
-        argv += extra.get(name, [])
-        procs.start(name, argv, str(tmp_path))
+    extra['fish_sim'] = list(fish_args) + extra.get('fish_sim', [])
+    for name in NODES:
+        procs.start(name, node_command(name, [executable(name)], world, ns, rtf,
+                                       extra.get(name, [])), str(tmp_path))
     return procs
 
 

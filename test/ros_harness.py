@@ -46,22 +46,13 @@ def ros_env(domain: int) -> Dict[str, str]:
 
 def _ament_executable(name: str) -> Optional[str]:
     """Find ``lib/amphibious_planner/<name>`` through the ament index (an install space)."""
+    from ament_index_python.packages import get_package_prefix, PackageNotFoundError
     try:
-        from ament_index_python.packages import get_package_prefix, PackageNotFoundError
-    except ImportError:
-        prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-        prefixes = [p for p in prefixes if os.path.exists(os.path.join(
-            p, 'share', 'ament_index', 'resource_index', 'packages', 'amphibious_planner'))]
-    else:
-        try:
-            prefixes = [get_package_prefix('amphibious_planner')]
-        except (PackageNotFoundError, ValueError):
-            prefixes = []
-    for prefix in prefixes:
-        path = os.path.join(prefix, 'lib', 'amphibious_planner', name)
-        if os.access(path, os.X_OK):
-            return path
-    return None
+        prefix = get_package_prefix('amphibious_planner')
+    except (PackageNotFoundError, ValueError):
+        return None
+    path = os.path.join(prefix, 'lib', 'amphibious_planner', name)
+    return path if os.access(path, os.X_OK) else None
 
 
 def executable(name: str) -> str:

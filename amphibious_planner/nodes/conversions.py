@@ -9,7 +9,8 @@ import math
 from typing import Sequence, Tuple
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3
+from geometry_msgs.msg import (Point, Pose, PoseStamped, Quaternion, TransformStamped, Twist,
+                               Vector3)
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
@@ -105,6 +106,19 @@ def pose_to_odom(position: np.ndarray, rotation: np.ndarray, linear: np.ndarray,
                                      z=float(linear[2]))
     msg.twist.twist.angular = Vector3(x=0.0, y=0.0, z=float(yaw_rate))
     return msg
+
+
+def pose_to_transform(translation: np.ndarray, rotation: np.ndarray, stamp: Time,
+                      parent: str, child: str) -> TransformStamped:
+    """Build the TransformStamped of ``child`` in ``parent`` (rotation: child -> parent)."""
+    t = TransformStamped()
+    t.header = Header(stamp=stamp, frame_id=parent)
+    t.child_frame_id = child
+    t.transform.translation = Vector3(x=float(translation[0]), y=float(translation[1]),
+                                      z=float(translation[2]))
+    x, y, z, w = matrix_quaternion(rotation)
+    t.transform.rotation = Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+    return t
 
 
 # ----------------------------------------------------------------------------- clouds

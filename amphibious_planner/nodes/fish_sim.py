@@ -26,7 +26,7 @@ from dataclasses import replace
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TransformStamped, Twist
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
@@ -36,11 +36,10 @@ from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2
 
 from . import diagnostics, qos
 from .conversions import (body_to_odom, points_to_cloud, points_to_scan, pose_to_odom,
-                          sec_to_stamp)
+                          pose_to_transform, sec_to_stamp)
 from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import medium_limits
-from ..core.frames import matrix_quaternion
 from ..core.parameters import (bool_spec, float_spec, int_spec, limit_specs, string_spec,
                                strings_spec)
 from ..resources import world_path
@@ -121,27 +120,15 @@ class _TfPublisher:
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         if profile == 'robot':
             base = node.get_parameter('base_frame').value
-            msgs = []
-            for mount in (LIDAR_MOUNT, SONAR_MOUNT):
-                msgs.append(_transform(mount.transform.translation, mount.transform.rotation,
-                                       sec_to_stamp(0.0), base, mount.frame))
-            static.publish(TFMessage(transforms=msgs))
+            static.publish(TFMessage(transforms=[
+                pose_to_transform(m.transform.translation, m.transform.rotation,
+                                  sec_to_stamp(0.0), base, m.frame)
+                for m in (LIDAR_MOUNT, SONAR_MOUNT)]))
 
     def odometry(self, position, rotation, stamp, frame: str, base: str) -> None:
         """Publish the odometry pose as odom -> base_link."""
-        self._pub.publish(TFMessage(transforms=[_transform(position, rotation, stamp, frame,
-                                                           base)]))
-
-
-def _transform(translation, rotation, stamp, parent: str, child: str):
-    t = TransformStamped()
-    t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, parent, child
-    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = \
-        (float(v) for v in translation)
-    x, y, z, w = matrix_quaternion(rotation)
-    t.transform.rotation.x, t.transform.rotation.y = float(x), float(y)
-    t.transform.rotation.z, t.transform.rotation.w = float(z), float(w)
-    return t
+        self._pub.publish(TFMessage(transforms=[
+            pose_to_transform(position, rotation, stamp, frame, base)]))
 
 
 class FishSim(Node):

@@ -44,6 +44,8 @@ GOAL_TOLERANCE = 1.0
 FILL_RANGE = (0.35, 0.60)
 SMOOTH_RANGE = (1, 4)
 ROBOT_RADIUS = 0.3
+#: Every BARN world's bounds: the corridor, the field and the space to the goal, m.
+BOUNDS = ((-6.0, -1.0, -0.5), (1.5, 15.5, 0.5))
 _EIGHT = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]])
 
 
@@ -109,13 +111,28 @@ def world_from_grid(grid: np.ndarray, name: str) -> World:
     corridor[:, 0] = True
     y_corridor = ORIGIN[1] - RESOLUTION * CORRIDOR_CELLS
     points = _centres(corridor, y_corridor) + _centres(outline(grid), ORIGIN[1])
+    return barn_land_world(name, START, GOAL, GOAL_TOLERANCE,
+                           [(round(float(x), 4), round(float(y), 4)) for x, y in points],
+                           CYLINDER_RADIUS)
+
+
+def barn_land_world(name: str, start, goal, tolerance: float, centres,
+                    radius: float) -> World:
+    """
+    Return a BARN world as a land world: posts of ``radius`` at ``centres`` (x, y).
+
+    :param start: (x, y, yaw); ``goal`` (x, y) with ``tolerance``, m.
+    :raises WorldError: the fish (r = ``ROBOT_RADIUS``) cannot stand at the start or goal.
+    """
     doc = {'name': name,
-           'start': {'position': [START[0], START[1], 0.0], 'yaw': START[2]},
-           'goal': {'position': [GOAL[0], GOAL[1], 0.0], 'tolerance': GOAL_TOLERANCE},
+           'start': {'position': [float(start[0]), float(start[1]), 0.0],
+                     'yaw': float(start[2])},
+           'goal': {'position': [float(goal[0]), float(goal[1]), 0.0],
+                    'tolerance': float(tolerance)},
            'robot': {'radius': ROBOT_RADIUS},
-           'obstacles': [{'type': 'cylinder', 'center': [round(float(x), 4), round(float(y), 4)],
-                          'radius': CYLINDER_RADIUS} for x, y in points],
-           'bounds': {'min': [-6.0, -1.0, -0.5], 'max': [1.5, 15.5, 0.5]}}
+           'obstacles': [{'type': 'cylinder', 'center': [float(x), float(y)],
+                          'radius': float(radius)} for x, y in centres],
+           'bounds': {'min': list(BOUNDS[0]), 'max': list(BOUNDS[1])}}
     return world_from_document(doc, source=name)
 
 

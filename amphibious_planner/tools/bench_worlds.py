@@ -16,6 +16,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
+from .barn_generator import barn_land_world, generated_barn_world
 from ..sim.world import World, world_from_document, WorldError
 
 FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
@@ -197,7 +198,6 @@ def barn_keys(data: Optional[str], count: int) -> List[int]:
 def barn_world(data: Optional[str], key: int) -> World:
     """Return one BARN world by its key (see :func:`barn_keys`)."""
     if data is None:
-        from .barn_generator import generated_barn_world
         return generated_barn_world(key)
     return barn_worlds(data, only=key)[0]
 
@@ -215,17 +215,9 @@ def barn_worlds(path: str, limit: Optional[int] = None,
     r = float(d['cylinder_radius'])
     out = []
     for i in ids:
-        obs = d[f'obstacles_{int(i):03d}']
-        doc = {'name': f'barn_{int(i):03d}',
-               'start': {'position': [float(start[0]), float(start[1]), 0.0],
-                         'yaw': float(start[2])},
-               'goal': {'position': [float(goal[0]), float(goal[1]), 0.0], 'tolerance': tol},
-               'robot': {'radius': ROBOT_RADIUS},
-               'obstacles': [{'type': 'cylinder', 'center': [float(x), float(y)],
-                              'radius': r} for x, y in obs],
-               'bounds': {'min': [-6.0, -1.0, -0.5], 'max': [1.5, 15.5, 0.5]}}
+        name = f'barn_{int(i):03d}'
         try:
-            out.append(world_from_document(doc, source=f'barn_{int(i):03d}'))
+            out.append(barn_land_world(name, start, goal, tol, d[f'obstacles_{int(i):03d}'], r))
         except WorldError:
             continue            # a start or goal the fish (r = 0.3) cannot stand on
     return out

@@ -120,18 +120,30 @@ def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[st
     """Start ``nodes`` as child processes (output to ``log``, a file, if given)."""
     procs = {}
     for name in nodes:
-        cmd = [sys.executable, '-m', f'amphibious_planner.nodes.{name}', '--ros-args']
-        cmd += namespace_arguments(namespace, own_clock='fish_sim' in nodes)
-        for f in PARAM_FILES[name]:
-            cmd += ['--params-file', config_path(f)]
-        if name == 'fish_sim':
-            cmd += ['-p', f'world:={world}', '-p', f'real_time_factor:={rtf}']
-        elif sim_time:
-            cmd += ['-p', 'use_sim_time:=true']
-        cmd += extra.get(name, [])
+        cmd = node_command(name, [sys.executable, '-m', f'amphibious_planner.nodes.{name}'],
+                           world, namespace, rtf, extra.get(name, []), sim_time,
+                           own_clock='fish_sim' in nodes)
         procs[name] = subprocess.Popen(cmd, preexec_fn=die_with_parent, stdout=log,
                                        stderr=subprocess.STDOUT if log else None)
     return procs
+
+
+def node_command(name: str, program: List[str], world: str, namespace: str, rtf: float,
+                 extra: List[str], sim_time: bool = True, own_clock: bool = True) -> List[str]:
+    """
+    Return the command line of node ``name`` in a bring-up.
+
+    :param program: what runs it (``python -m <module>``, or its installed executable).
+    :param extra: ROS arguments appended last (so they win).
+    """
+    cmd = list(program) + ['--ros-args'] + namespace_arguments(namespace, own_clock=own_clock)
+    for f in PARAM_FILES[name]:
+        cmd += ['--params-file', config_path(f)]
+    if name == 'fish_sim':
+        cmd += ['-p', f'world:={world}', '-p', f'real_time_factor:={rtf}']
+    elif sim_time:
+        cmd += ['-p', 'use_sim_time:=true']
+    return cmd + list(extra)
 
 
 def stop_nodes(procs: Dict[str, subprocess.Popen], grace: float = 5.0) -> Dict[str, int]:
@@ -169,19 +181,17 @@ def main(argv: Optional[List[str]] = None) -> int:
                              'runs the nodes on its clock)')
         world = None if args.no_sim else load_world_arg(args.world)
         check_output_file('--plot', args.plot)
+        definitions = None
         if args.record:
-            folder = os.path.dirname(os.path.abspath(args.record))
-            if not os.path.isdir(folder):
-                raise UsageError(f'--record {args.record}: folder {folder} does not exist')
+            check_output_file('--record', args.record, ('.mcap',))
             try:
                 import mcap  # noqa: F401
             except ImportError:
                 raise UsageError("--record needs the 'mcap' package: pip install mcap") \
                     from None
-            from .recording import message_definition, RecordingError, run_topics, type_name
+            from .recording import RecordingError, run_topics, topic_definitions
             try:
-                for _, msg_type, _ in run_topics(False, True):
-                    message_definition(type_name(msg_type))
+                definitions = topic_definitions(run_topics(world is not None))
             except RecordingError as e:
                 raise UsageError(f'--record: {e}') from None
         if args.timeout is not None and not args.timeout > 0:
@@ -234,8 +244,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         if args.record:
             from .recording import Recorder, run_topics
-            recorder = Recorder(monitor, args.record,
-                                run_topics(bool(args.namespace.strip('/')), world is not None))
+            recorder = Recorder(monitor, args.record, run_topics(world is not None),
+                                definitions)
         procs = start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
                             extra, nodes=ROBOT_NODES if world is None else NODES,
                             sim_time=sim_time)

@@ -133,9 +133,6 @@ class Monitor(Node):
         if self.world is None:
             return self._robot_summary(wall, why)
         pos = np.array(self.positions) if self.positions else self.world.start[None]
-        length = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
-        known = [m for m in self.medium_changes if m in ('land', 'water')]
-        switches = sum(1 for a, b in zip(known, known[1:]) if a != b)
         status = 'reached' if self.reached else \
             'reached_by_odometry_only' if self.goal_reported else why
         tv = self.truth_values
@@ -144,12 +141,9 @@ class Monitor(Node):
             'collided': self.collisions > 0,
             'min_clearance_m': None if not math.isfinite(self.min_clearance)
             else round(self.min_clearance, 4),
-            'path_length_m': round(length, 4),
+            **self._travel(pos, wall),
             'steps': int(round(self.sim_time * 10.0)),
             'sim_time_s': round(self.sim_time, 3),
-            'wall_time_s': round(wall, 3),
-            'mean_step_ms': round(float(np.mean(self.cycle_ms)), 3) if self.cycle_ms else None,
-            'medium_switches': switches,
             'status': status,
             'world': self.world.name,
             'method': 'hybrid',
@@ -168,18 +162,24 @@ class Monitor(Node):
     def _robot_summary(self, wall: float, why: str) -> Dict[str, Any]:
         """Return the summary of a run without the simulator: what the topics tell."""
         pos = np.array(self.positions) if self.positions else np.zeros((1, 3))
-        length = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
-        known = [m for m in self.medium_changes if m in ('land', 'water')]
         return {
             'reached': None, 'collided': None, 'min_clearance_m': None,
-            'path_length_m': round(length, 4),
-            'wall_time_s': round(wall, 3),
-            'mean_step_ms': round(float(np.mean(self.cycle_ms)), 3) if self.cycle_ms else None,
-            'medium_switches': sum(1 for a, b in zip(known, known[1:]) if a != b),
+            **self._travel(pos, wall),
             'status': 'goal_reached' if self.goal_reported else why,
             'planner_status': self.status, 'stopped_because': why,
             'method': 'hybrid', 'profile': None, 'plant': None,
             'odometry_messages': len(self.positions),
+        }
+
+    def _travel(self, pos: np.ndarray, wall: float) -> Dict[str, Any]:
+        """Path length, wall time, planner step and medium switches, as odometry tells."""
+        known = [m for m in self.medium_changes if m in ('land', 'water')]
+        return {
+            'path_length_m': round(float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1))),
+                                   4),
+            'wall_time_s': round(wall, 3),
+            'mean_step_ms': round(float(np.mean(self.cycle_ms)), 3) if self.cycle_ms else None,
+            'medium_switches': sum(1 for a, b in zip(known, known[1:]) if a != b),
         }
 
     def as_result(self, s: Dict[str, Any]) -> SimulationResult:

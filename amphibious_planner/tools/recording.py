@@ -101,13 +101,15 @@ class Recorder:
         channel is the resolved (absolute) name.
     """
 
-    def __init__(self, node, path: str, topics: List[Tuple[str, type, object]]):
+    def __init__(self, node, path: str, topics: List[Tuple[str, type, object]],
+                 definitions: Optional[Dict[type, str]] = None):
         try:
             from mcap.writer import Writer
         except ImportError:
             raise RecordingError("recording needs the 'mcap' package: pip install mcap "
                                  "(the 'record' extra)") from None
-        definitions = {t: message_definition(type_name(t)) for _, t, _ in topics}
+        if definitions is None:
+            definitions = topic_definitions(topics)
         self._file = open(path, 'wb')
         self._writer = Writer(self._file)
         self._writer.start(profile='ros2', library='amphibious_planner')
@@ -149,8 +151,22 @@ class Recorder:
         return dict(self.counts)
 
 
-def run_topics(sim_clock_in_namespace: bool, with_simulator: bool):
-    """Return the topics of a bring-up: (name, type, QoS) for :class:`Recorder`."""
+def topic_definitions(topics: List[Tuple[str, type, object]]) -> Dict[type, str]:
+    """
+    Return the message definition of every type in ``topics``.
+
+    :raises RecordingError: a definition that cannot be found (before anything runs).
+    """
+    return {t: message_definition(type_name(t)) for _, t, _ in topics}
+
+
+def run_topics(with_simulator: bool):
+    """
+    Return the topics of a bring-up: (name, type, QoS) for :class:`Recorder`.
+
+    The simulator's clock is ``/clock``: in a namespaced bring-up the recording node's
+    remap (:func:`bringup.namespace_arguments`) takes it to the robot's own.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry, Path
@@ -169,8 +185,9 @@ def run_topics(sim_clock_in_namespace: bool, with_simulator: bool):
               (diagnostics.TOPIC, DiagnosticArray, reliable)]
     if with_simulator:
         topics += [('fish_sim/ground_truth', Odometry, reliable),
-                   ('clock' if sim_clock_in_namespace else '/clock', Clock, qos.SENSOR)]
+                   ('/clock', Clock, qos.SENSOR)]
     return topics
 
 
-__all__ = ['message_definition', 'Recorder', 'RecordingError', 'run_topics', 'type_name']
+__all__ = ['message_definition', 'Recorder', 'RecordingError', 'run_topics',
+           'topic_definitions', 'type_name']
