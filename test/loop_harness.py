@@ -44,6 +44,8 @@ class Recorder:
         self.ns = ns
         self.goal = goal
         self.cmds, self.media, self.statuses, self.limits = [], [], [], []
+        self.cmd_wall = []          # (steady receive time, Twist, status then)
+        self.status_wall = []       # (steady receive time, status)
         self.truth = {}
         self.diag = {}
         self.odom_t = []
@@ -70,11 +72,13 @@ class Recorder:
         self.goal_pub.publish(msg)
 
     def _on_cmd(self, m: Twist):
+        self.cmd_wall.append((time.monotonic(), m, self.statuses[-1] if self.statuses else ''))
         self.cmds.append((self.now(), m, dict(self.active), self.media[-1] if self.media
                           else 'unknown', self.statuses[-1] if self.statuses else ''))
 
     def _on_status(self, m: String):
         self.statuses.append(m.data)
+        self.status_wall.append((time.monotonic(), m.data))
 
     def _on_diag(self, m: DiagnosticArray):
         for st in m.status:

@@ -4,7 +4,8 @@ from dataclasses import replace
 
 from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import RobotState
-from amphibious_planner.core.hybrid import GOAL_REACHED, HybridPlanner, TRACKING, UNREACHABLE
+from amphibious_planner.core.hybrid import (GOAL_REACHED, HybridPlanner, PLANNING_GAP_S,
+                                            TRACKING, UNREACHABLE)
 from amphibious_planner.core.medium_detector import DetectorParams, LAND, MediumDetector, WATER
 from amphibious_planner.core.medium_detector import GRAVITY
 from amphibious_planner.sim.loop import simulate, SimulationSettings
@@ -44,6 +45,29 @@ def test_goal_inside_an_obstacle_is_unreachable_after_the_timeout_and_latched(pa
     assert hp.plan(st, np.zeros((0, 3)), 'land', lim, t).status == UNREACHABLE
     hp.set_goal(np.array([-2.0, 0.0, 0.0]))
     assert hp.plan(st, cloud, 'land', lim, t + 0.1).status == TRACKING
+
+
+def test_a_forward_clock_jump_does_not_run_down_the_give_up_timers(params):
+    cfg, lim = setup(params)
+    hp = HybridPlanner(cfg)
+    hp.set_goal(np.array([2.0, 0.0, 0.0]))
+    cloud = ring([2.1, 0.0], 0.25)                  # the goal is inside an obstacle
+    st = RobotState(np.zeros(3), 0.0, 0.0, 0.0, 0.0)
+    assert hp.plan(st, cloud, 'land', lim, 0.0).status == TRACKING
+    # an hour passes between two cycles (the clock jumped, or nothing was planned): at most
+    # PLANNING_GAP_S of it counts, so the goal is not given up at once ...
+    t = 3600.0
+    assert hp.plan(st, cloud, 'land', lim, t).status == TRACKING
+    planned = PLANNING_GAP_S
+    while planned < cfg.unreachable_after_s - 0.2:
+        t += 0.1
+        planned += 0.1
+        assert hp.plan(st, cloud, 'land', lim, t).status == TRACKING
+    # ... but after unreachable_after_s of planning it is
+    for _ in range(5):
+        t += 0.1
+        status = hp.plan(st, cloud, 'land', lim, t).status
+    assert status == UNREACHABLE
 
 
 def test_goal_inside_an_obstacle_under_water_too(params):

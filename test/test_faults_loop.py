@@ -8,7 +8,9 @@ the real-time factor on two cores (the robot profile's loop over DDS is test_clo
 """
 
 import math
+import os
 import signal
+import time
 
 from amphibious_planner.core.parameters import load_params_file
 from amphibious_planner.resources import config_path
@@ -148,6 +150,35 @@ def test_planner_and_dynamics_server_restarts(loop):
         rec.statuses[n_status:]
     assert rec.truth['collisions'] == '0'
     assert finite_and_within(rec) > 100
+
+
+def test_a_stopped_simulator_stops_the_robot_on_the_wall_clock_and_it_resumes(loop):
+    # SIGSTOP freezes fish_sim: no /clock, no odometry, no clouds. The planner's ROS timers
+    # run on /clock and stand still; its steady-clock watchdog must stop the robot.
+    ros, start = loop
+    procs = start(world=SHORT_CROSSING)
+    rec = Recorder(ros, '', (5.0, 0.5, -0.6))
+    assert run_until(ros, rec, procs, lambda: rec.now() > 8.0 and rec.cmds and
+                     rec.cmds[-1][1].linear.x > 0.0, 60), rec.statuses[-5:]
+    sim = procs.procs['fish_sim']
+    os.killpg(sim.pid, signal.SIGSTOP)
+    stopped = time.monotonic()
+    try:
+        ros.spin_for(3.0)
+    finally:
+        os.killpg(sim.pid, signal.SIGCONT)
+    zero = [t for t, c, _ in rec.cmd_wall if t > stopped and c.linear.x == 0.0 and
+            c.angular.z == 0.0 and c.linear.z == 0.0]
+    assert zero, rec.statuses[-5:]
+    bound = 0.25 + 0.1                                  # odom_timeout + one period
+    assert zero[0] - stopped <= bound + 0.3, zero[0] - stopped   # + delivery, loaded host
+    assert any(t > stopped and s == 'clock_stalled' for t, s in rec.status_wall)
+    moving = [t for t, c, _ in rec.cmd_wall if zero[0] < t < stopped + 3.0 and
+              (c.linear.x != 0.0 or c.angular.z != 0.0)]
+    assert not moving                                   # nothing planned on stale inputs
+    assert run_until(ros, rec, procs, lambda: 'goal_reached' in rec.statuses, 90), \
+        (rec.statuses[-5:], procs.tail('planner'))
+    assert rec.truth.get('collisions') == '0'
 
 
 def test_simulator_restart_clock_jumps_back(loop):

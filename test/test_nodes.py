@@ -11,6 +11,7 @@ from amphibious_planner.nodes.conversions import (points_to_cloud, sec_to_stamp,
 from amphibious_planner.nodes.dynamics_server import DynamicsServer
 from amphibious_planner.nodes.environment_detector import EnvironmentDetector
 from amphibious_planner.nodes.planner import CycleCredit, Planner
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 import numpy as np
 import pytest
@@ -97,9 +98,17 @@ def test_detector_hysteresis_and_debounce_on_scripted_trace(ros):
         ros.spin_until(lambda: det._last_rx != before, timeout=2.0)
     ros.spin_for(0.2)
     assert media == ['unknown', 'land', 'water', 'land']
-    # rejected readings are counted, not fatal
-    pub.publish(FluidPressure(fluid_pressure=float('nan')))
-    assert ros.spin_until(lambda: det.rejected == 1)
+    # rejected readings are counted, not fatal: not finite, or no pressure on Earth
+    for bad in (float('nan'), 1e12, -5.0, 0.0):
+        pub.publish(FluidPressure(fluid_pressure=bad))
+    assert ros.spin_until(lambda: det.rejected == 4)
+    assert det._detector.medium == 'land'
+    # the staleness warning runs on the steady clock: /clock stopped above, the
+    # diagnostics still come and say the sensor is stale
+    diag = []
+    drv.create_subscription(DiagnosticArray, '/diagnostics',
+                            lambda m: diag.extend(s.message for s in m.status), 10)
+    assert ros.spin_until(lambda: any('stale' in m for m in diag), timeout=4.0)
 
 
 def ros_node(ros, name):
@@ -448,16 +457,81 @@ def test_the_simulators_tf_transforms_carry_the_pose_and_the_mounts():
     # /tf and /tf_static need tf2_msgs (an apt-installed ROS); the transforms themselves are
     # geometry_msgs and checked here
     from amphibious_planner.core.frames import quaternion_matrix, rpy_matrix
-    from amphibious_planner.nodes.fish_sim import _transform
+    from amphibious_planner.nodes.conversions import pose_to_transform
     from amphibious_planner.sim.sensors import LIDAR_MOUNT
     rot = rpy_matrix(0.1, -0.2, 2.5)
-    t = _transform(np.array([1.0, -2.0, 0.5]), rot, sec_to_stamp(3.5), 'odom', 'base_link')
+    t = pose_to_transform(np.array([1.0, -2.0, 0.5]), rot, sec_to_stamp(3.5), 'odom',
+                          'base_link')
     assert (t.header.frame_id, t.child_frame_id) == ('odom', 'base_link')
     assert t.header.stamp.sec == 3 and t.header.stamp.nanosec == 500_000_000
     q = t.transform.rotation
     assert np.allclose(quaternion_matrix(q.x, q.y, q.z, q.w), rot)
     assert (t.transform.translation.x, t.transform.translation.y) == (1.0, -2.0)
     m = LIDAR_MOUNT.transform
-    t = _transform(m.translation, m.rotation, sec_to_stamp(0.0), 'base_link', 'lidar_link')
+    t = pose_to_transform(m.translation, m.rotation, sec_to_stamp(0.0), 'base_link',
+                          'lidar_link')
     assert np.allclose([t.transform.translation.x, t.transform.translation.y,
                         t.transform.translation.z], m.translation)
+
+
+def test_a_stalled_sim_clock_stops_the_robot_on_the_steady_clock(ros):
+    # /clock stops while odometry and clouds keep coming (a stalled simulator, or a robot
+    # whose time source died): the ROS-clock cycles cannot judge any age
+    import time
+    ros.add(DynamicsServer(context=ros.context, parameter_overrides=sim()))
+    plan = ros.add(Planner(context=ros.context, parameter_overrides=sim()))
+    drv = ros.add(ros_node_wall(ros, 'clock_driver'))
+    clock = SimClock(ros, drv)
+    cmds, statuses, odom, cloud, goal, medium = _stand_in_stack(ros)
+    wall = np.stack([np.full(40, 2.0), np.linspace(-1, 1, 40), np.zeros(40)], axis=1)
+    received = []
+    drv.create_subscription(Twist, 'cmd_vel', lambda m: received.append((time.monotonic(), m)),
+                            qos.COMMAND)
+
+    def feed(tick=True):
+        if tick:
+            clock.tick(0.02, plan)
+        odom.publish(state_to_odom(np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(clock.t),
+                                   'odom', 'base_link'))
+        cloud.publish(points_to_cloud(wall, sec_to_stamp(clock.t), 'odom'))
+
+    medium.publish(String(data='land'))
+    g = PoseStamped()
+    g.header.frame_id = 'odom'
+    g.pose.position.x, g.pose.position.y = 5.0, 0.5
+    g.pose.orientation.w = 1.0
+    assert ros.spin_until(lambda: plan._planner.goal is not None, timeout=10.0,
+                          step=lambda: (goal.publish(g), feed()))
+    assert ros.spin_until(lambda: received and received[-1][1].linear.x > 0.0, timeout=10.0,
+                          step=feed)
+    stalled = time.monotonic()
+    statuses.clear()
+    assert ros.spin_until(lambda: 'clock_stalled' in statuses, timeout=3.0,
+                          step=lambda: feed(tick=False))
+    first_zero = next(t for t, m in received if t > stalled and m.linear.x == 0.0)
+    bound = plan.get_parameter('odom_timeout').value + plan._period
+    assert first_zero - stalled <= bound + 0.3           # + delivery on a loaded host
+    assert all(m.linear.x == 0.0 for t, m in received if t > first_zero)
+    # a small step back of the clock (within a period) is not a jump; a large one is
+    assert ros.spin_until(lambda: statuses[-1] == 'tracking', timeout=5.0, step=feed)
+    clock.t -= 0.05
+    clock.tick(0.0, drv)
+    ros.spin_for(0.3, step=lambda: feed(tick=False))
+    assert 'clock_jumped_back' not in statuses
+    clock.t -= 5.0
+    clock.tick(0.0, drv)
+    assert ros.spin_until(lambda: 'clock_jumped_back' in statuses, timeout=3.0,
+                          step=lambda: feed(tick=False))
+
+
+def test_resending_a_goal_given_up_takes_it_again(ros):
+    plan = ros.add(Planner(context=ros.context))
+    g = PoseStamped()
+    g.header.frame_id = 'odom'
+    g.pose.position.x = 3.0
+    g.pose.orientation.w = 1.0
+    plan._on_goal(g)
+    plan._planner.unreachable = 'every virtual goal used'
+    plan._on_goal(g)                    # the same goal again: evaluated afresh
+    assert plan._planner.unreachable is None
+    assert np.allclose(plan._planner.goal, [3.0, 0.0, 0.0])

@@ -53,6 +53,8 @@ TRACKING = 'tracking'
 ESCAPING = 'escaping_local_minimum'
 BRAKING = 'no_admissible_trajectory'
 UNREACHABLE = 'goal_unreachable'
+#: Of a longer gap between two planning cycles, only this much counts as planning time, s.
+PLANNING_GAP_S = 1.0
 
 #: Extra crop radius of an obstacle set built ahead of its cycle, m: the robot may move
 #: this far (and the crop radius grow this much with the limits) before the set no longer
@@ -135,6 +137,8 @@ class HybridPlanner:
         self._blocked_since: Optional[float] = None
         self._best_goal_dist = np.inf
         self._best_t: Optional[float] = None
+        self._planned_t: Optional[float] = None     # clock time of the last planning cycle
+        self._paused = 0.0                          # clock time not spent planning, s
         self.vgm = VirtualGoalManager(config.apf)
         self._travelled = 0.0
         self._last_q: Optional[np.ndarray] = None
@@ -165,7 +169,24 @@ class HybridPlanner:
         self.drift.reset()
         self._blocked_since = None
         self._best_t = None
+        self._planned_t = None
+        self._paused = 0.0
         self._forget_path()
+
+    def _planning_time(self, t: float) -> float:
+        """
+        Return the clock time ``t`` less the time the planner was not planning.
+
+        A gap between two planning cycles counts up to ``PLANNING_GAP_S``: a forward jump of
+        the clock, or a robot held stopped (stale data, no goal), does not run down the
+        give-up timers (``unreachable_after_s``, ``no_progress_timeout_s``) or the virtual
+        goals' progress window.  Without gaps it is ``t`` itself.
+        """
+        last = self._planned_t
+        if last is not None and t - last > PLANNING_GAP_S:
+            self._paused += t - last - PLANNING_GAP_S
+        self._planned_t = t
+        return t - self._paused
 
     def _forget_path(self) -> None:
         self._guide_last = None
@@ -419,18 +440,19 @@ class HybridPlanner:
         virtual = None
         target = goal
         path = None
+        tp = self._planning_time(t)
         if self.use_apf:
             guide_on = cfg.guide.enabled and (planar or cfg.guide.water_slice > 0.0)
             if guide_on:
                 path = self._guide_follow(cloud, q, t, self.vgm.target_for(q, planar),
                                           planar)
-            forces, decision = self._field(q, goal, obstacles, t, planar, path)
+            forces, decision = self._field(q, goal, obstacles, tp, planar, path)
             target = decision.target
             virtual = target.copy() if decision.virtual else None
             if decision.exhausted:
                 self.unreachable = 'every virtual goal used'
             if decision.exhausted or self._give_up(q, goal, goal_dist, cloud, planar, path,
-                                                   virtual is None, t):
+                                                   virtual is None, tp):
                 return PlanResult(zero, UNREACHABLE, medium, target=target, forces=forces,
                                   obstacle_points=len(obstacles),
                                   obstacle_count=obstacles.obstacle_count,

@@ -19,6 +19,9 @@ from typing import List, Optional
 
 #: Gravity, m/s^2, for the hydrostatic depth (p - p_atm) / (rho g).
 GRAVITY = 9.80665
+#: Pressures a sensor on this robot can read, Pa: from the air 16 km up (10 kPa) to the
+#: deepest ocean (110 MPa, 11 km); a reading outside is a fault, not a depth.
+PRESSURE_RANGE_PA = (1.0e4, 1.2e8)
 
 UNKNOWN = 'unknown'
 LAND = 'land'

@@ -10,9 +10,11 @@ keeps the last medium and raises a WARN in diagnostics.
 """
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import String
@@ -21,7 +23,8 @@ from . import diagnostics, qos
 from .entry import run
 from .ros_parameters import declare, snapshot
 from ..core.config import detector_params
-from ..core.medium_detector import DetectorParams, MediumDetector, UNKNOWN
+from ..core.medium_detector import (DetectorParams, MediumDetector, PRESSURE_RANGE_PA,
+                                    UNKNOWN)
 from ..core.parameters import DETECTOR_NODE_SPECS, DETECTOR_SPECS, resolve
 
 NODE_SPECS = DETECTOR_SPECS + DETECTOR_NODE_SPECS
@@ -40,12 +43,15 @@ class EnvironmentDetector(Node):
         self._diag = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.create_subscription(FluidPressure, 'pressure', self._on_pressure, qos.SENSOR)
         self._last_rx = None
+        self._last_rx_steady = None
         self._last_pressure = float('nan')
         self.rejected = 0
         self._published = None
         self._publish(UNKNOWN)
         rate = self.get_parameter('diagnostics_rate').value
-        self.create_timer(1.0 / rate, self._on_timer)
+        # on the steady clock: a stalled /clock must not silence the staleness warning
+        self.create_timer(1.0 / rate, self._on_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ------------------------------------------------------------------ parameters
     def _validate(self, params) -> SetParametersResult:
@@ -64,13 +70,15 @@ class EnvironmentDetector(Node):
     # ------------------------------------------------------------------ callbacks
     def _on_pressure(self, msg: FluidPressure) -> None:
         p = float(msg.fluid_pressure)
-        if not math.isfinite(p) or p < 0.0:
+        lo, hi = PRESSURE_RANGE_PA
+        if not (math.isfinite(p) and lo <= p <= hi):
             self.rejected += 1
-            self.get_logger().warning(f'rejected pressure reading {p!r}',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(f'rejected pressure reading {p!r} Pa (outside '
+                                      f'{lo:g}..{hi:g} Pa)', throttle_duration_sec=1.0)
             return
         now = self.get_clock().now().nanoseconds * 1e-9
         self._last_rx = now
+        self._last_rx_steady = time.monotonic()
         self._last_pressure = p
         medium = self._detector.update(p, now)
         if medium != self._published:
@@ -84,7 +92,11 @@ class EnvironmentDetector(Node):
     def _on_timer(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
         timeout = self.get_parameter('stale_timeout').value
+        # the age by the node clock or by the steady clock, whichever is older (a clock
+        # that went back makes the reading stale too)
         age = None if self._last_rx is None else now - self._last_rx
+        if age is not None and age >= 0.0:
+            age = max(age, time.monotonic() - self._last_rx_steady)
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: medium',
                               hardware_id='pressure')
         if age is None or age > timeout or age < 0.0:

@@ -16,6 +16,14 @@ robot; with ``cycle_on_odometry:=false`` a timer at ``control_rate`` runs every 
 Any stop reason (no goal, medium unknown, stale odometry or obstacles, no limits yet, goal
 reached, an exception in the cycle) publishes a zero Twist and says why.
 
+A second watchdog runs on the steady clock, so that it fires whatever the node clock does
+(with ``use_sim_time`` it is ``/clock``, which stops with a stalled simulator): within
+``odom_timeout`` plus one period of wall time after the last odometry or the last advance
+of the node clock it publishes a zero Twist with ``odometry_stale`` or ``clock_stalled``,
+and every cycle judges the inputs' ages on the steady clock as well, so no command is
+planned on inputs older than their timeouts by either clock.  A step back of the node clock
+of up to one period is tolerated; a larger one starts afresh (``clock_jumped_back``).
+
 The active limits come from the dynamics server's ``active.*`` parameters: read once the
 server answers, then followed through ``/parameter_events``.  If the server disappears the
 last limits are kept (with a WARN); when it returns, it is followed again.
@@ -32,6 +40,7 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rcl_interfaces.srv import GetParameters
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_parameter_events
@@ -61,6 +70,8 @@ from ..core.sensor_points import SensorFrames
 
 #: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
 STOP_ACK_S = 0.5
+#: A step back of the node clock of at most this many control periods is tolerated.
+CLOCK_STEP_BACK = 1.0
 
 NODE_SPECS = PLANNER_SPECS + PLANNER_NODE_SPECS
 _PLANNER = {s.name for s in PLANNER_SPECS}
@@ -142,13 +153,21 @@ class _TfMounts:
 
 
 class _Cached:
-    """The latest message of one input with its receive time (node clock, s)."""
+    """The latest message of one input with its receive time (node clock and steady, s)."""
 
-    __slots__ = ('value', 'stamp')
+    __slots__ = ('value', 'stamp', 'steady')
 
     def __init__(self):
         self.value = None
         self.stamp: Optional[float] = None
+        self.steady: Optional[float] = None
+
+    def take(self, value, now: float) -> None:
+        """Cache ``value`` received at ``now`` (node clock)."""
+        self.value, self.stamp, self.steady = value, now, time.monotonic()
+
+    def forget_times(self) -> None:
+        self.stamp = self.steady = None
 
 
 class Planner(Node):
@@ -156,6 +175,7 @@ class Planner(Node):
 
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
+        self._latest_t: Optional[float] = None     # the latest node-clock time seen, s
         declare(self, NODE_SPECS)
         values = snapshot(self, PLANNER_SPECS)
         problem = planner_problems(planner_config(values))
@@ -234,12 +254,32 @@ class Planner(Node):
         self._watch_late = False
         self._watchdog = self.create_timer(
             1.5 * self._period if self._on_odometry else self._period, self._on_timer)
-        self.create_timer(1.0, self._on_diagnostics)
+        # The safety watchdog runs on the steady clock, so a stalled or jumping ROS clock
+        # (a stopped simulator) cannot silence it; it also judges every input's age.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._clock_seen: Optional[int] = None
+        self._clock_moved = time.monotonic()
+        self._last_publish = -math.inf      # steady time of the last cmd_vel
+        self.create_timer(self._period, self._on_safety, clock=steady)
+        self.create_timer(1.0, self._on_diagnostics, clock=steady)
         self.create_timer(1.0, self._poll_server)
 
     # ------------------------------------------------------------------ helpers
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        """
+        Return the node clock's time, s, held still through a small step back.
+
+        A step back of at most one control period (``CLOCK_STEP_BACK`` of it; clocks of
+        two simulators, a sloppy time source) leaves the time where it was, so nothing is
+        forgotten; a larger one is a new clock, and the next cycle starts afresh
+        (``clock_jumped_back``).
+        """
+        t = self.get_clock().now().nanoseconds * 1e-9
+        latest = self._latest_t
+        if latest is not None and latest - CLOCK_STEP_BACK * self._period <= t < latest:
+            return latest
+        self._latest_t = t
+        return t
 
     def _reject(self, kind: str, why: str) -> None:
         self.rejected[kind] += 1
@@ -292,11 +332,11 @@ class Planner(Node):
         if not self._in_odom_frame('odom', msg.header.frame_id):
             return
         try:
-            self._odom.value = odom_to_state(msg)
+            value = odom_to_state(msg)
         except Rejected as e:
             self._reject('odom', str(e))
             return
-        self._odom.stamp = self._now()
+        self._odom.take(value, self._now())
         if self._on_odometry and self._odom_gate.due(self._odom.stamp):
             self._last_odom_cycle_t = self._odom.stamp
             if self._watch_late:
@@ -330,7 +370,7 @@ class Planner(Node):
         if origin is not None:      # raw sensor data: take the ground or the bottom out
             pts = self._planner.terrain_filter(pts, origin, state.position, rot, self._medium,
                                                now, planar_scan=kind == 'scan')
-        cache.value, cache.stamp = pts, now
+        cache.take(pts, now)
         self._prepare_due = True
         self._prepare_gc.trigger()      # (_obstacle_points does it too, once called)
 
@@ -411,10 +451,11 @@ class Planner(Node):
             goal = moved
         current = self._planner.goal
         if current is not None and np.allclose(current, goal, atol=1e-3) and \
-                not self._planner.goal_done:
+                not self._planner.goal_done and self._planner.unreachable is None:
             return              # the same goal re-sent: keep the virtual-goal memory
         self._planner.set_goal(goal)
-        self.get_logger().info(f'new goal {np.round(goal, 3).tolist()}')
+        self.get_logger().info(f'new goal {np.round(goal, 3).tolist()}',
+                               throttle_duration_sec=1.0)      # a goal stream: one a second
 
     def _on_medium(self, msg: String) -> None:
         if msg.data not in ('land', 'water', 'unknown'):
@@ -482,12 +523,46 @@ class Planner(Node):
         self._limits = limits
 
     # ------------------------------------------------------------------ cycle
+    def _track_clock(self, steady: float) -> None:
+        """Note when the ROS clock last moved (steady time)."""
+        ros = self.get_clock().now().nanoseconds
+        if ros != self._clock_seen:
+            self._clock_seen, self._clock_moved = ros, steady
+
+    def _steady_reason(self, steady: float) -> Optional[str]:
+        """Why to stop judged on the steady clock, whatever the ROS clock does; or None."""
+        odom_timeout = self.get_parameter('odom_timeout').value
+        if self.get_parameter('use_sim_time').value and \
+                steady - self._clock_moved > odom_timeout:
+            return 'clock_stalled'
+        if self._odom.steady is not None and steady - self._odom.steady > odom_timeout:
+            return 'odometry_stale'
+        if self.get_parameter('expect_obstacles').value:
+            seen = [c.steady for c in (self._cloud, self._scan) if c.steady is not None]
+            if seen and steady - max(seen) > self.get_parameter('obstacle_timeout').value:
+                return 'obstacles_stale'
+        return None
+
+    def _on_safety(self) -> None:
+        """Steady-clock watchdog: stop and say why when the cycles have stopped."""
+        steady = time.monotonic()
+        self._track_clock(steady)
+        if steady - self._last_publish >= self._period and \
+                self._steady_reason(steady) is not None:
+            self._cycle()
+
     def _stop_reason(self, now: float) -> Optional[str]:
         if self._last_cycle_t is not None and now < self._last_cycle_t:
             # The clock went back (simulator restart): everything cached is suspect.
-            self._odom.stamp = self._cloud.stamp = self._scan.stamp = None
+            for c in (self._odom, self._cloud, self._scan):
+                c.forget_times()
             self._planner.reset_clock()
             return 'clock_jumped_back'
+        steady = time.monotonic()
+        self._track_clock(steady)
+        reason = self._steady_reason(steady)
+        if reason is not None:
+            return reason
         if self._odom.stamp is None:
             return 'no_odometry'
         if now - self._odom.stamp > self.get_parameter('odom_timeout').value:
@@ -549,6 +624,7 @@ class Planner(Node):
         if not np.all(np.isfinite(command)):
             command = np.zeros(3)
         self._cmd.publish(command_to_twist(command))
+        self._last_publish = time.monotonic()
         self.cycles += 1
         self._cycle_ms = 1e3 * (time.perf_counter() - t0)
         if debug is not None:       # after the command: RViz must not delay it
