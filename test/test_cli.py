@@ -76,6 +76,23 @@ def test_plot_is_written(tmp_path):
         '(status reached)' in out.stdout
 
 
+def test_a_plot_that_cannot_be_written_after_the_run_keeps_the_run(
+        tmp_path, capsys, monkeypatch):
+    from amphibious_planner.tools import plotting
+
+    def disk_full(*args):
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(plotting, 'plot_run', disk_full)
+    from amphibious_planner.tools.simulate import main
+    rc = main(['--world', 'paper_case4', '--method', 'improved_apf', '--profile', 'ideal',
+               '--json', '--plot', str(tmp_path / 'run.png')])
+    out = capsys.readouterr()
+    summary = json.loads(out.out)
+    assert rc == 1 and summary['reached'] is True
+    assert 'No space left on device' in summary['plot_error'] and 'plot' not in summary
+    assert 'could not write the plot' in out.err
+
+
 @pytest.mark.parametrize('args, words', [
     (['--method', 'teleport'], "invalid choice: 'teleport'"),
     (['--world', 'no_such_world'], 'cannot read'),

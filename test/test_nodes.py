@@ -535,3 +535,23 @@ def test_resending_a_goal_given_up_takes_it_again(ros):
     plan._on_goal(g)                    # the same goal again: evaluated afresh
     assert plan._planner.unreachable is None
     assert np.allclose(plan._planner.goal, [3.0, 0.0, 0.0])
+
+
+def test_a_parameter_set_beyond_the_compute_budget_is_refused_with_the_figures(ros):
+    # each value inside its range, the set as a whole far too slow for a 10 Hz cycle
+    node = ros.add(Planner(context=ros.context))
+    r = node.set_parameters_atomically([
+        Parameter('dwa.v_samples', Parameter.Type.INTEGER, 1000),
+        Parameter('dwa.w_samples', Parameter.Type.INTEGER, 1000)])
+    assert not r.successful and '30000000 exceeds the compute budget' in r.reason, r.reason
+    r = node.set_parameters_atomically([
+        Parameter('guide.radius', Parameter.Type.DOUBLE, 50.0),
+        Parameter('guide.resolution', Parameter.Type.DOUBLE, 0.02)])
+    assert not r.successful and 'wavefront cells' in r.reason, r.reason
+    assert node._config.dwa.v_samples == 20 and node._config.guide.radius == 4.0
+    # a cycle over its period is counted (and stops nothing: its command still goes out)
+    import time
+    assert node.overruns == 0
+    node._stop_reason = lambda now: time.sleep(1.2 * node._period) or 'no_goal'
+    node._cycle()
+    assert node.overruns == 1

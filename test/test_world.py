@@ -1,6 +1,7 @@
 """World files: every shipped one loads; broken ones fail with file, key and reason."""
 
-from amphibious_planner.sim.world import load_world, parse_world, WorldError
+from amphibious_planner.sim.world import (load_world, MAX_OBSTACLES, parse_world,
+                                          world_from_document, WorldError)
 from conftest import shipped_worlds, world_file
 import numpy as np
 import pytest
@@ -51,6 +52,21 @@ def test_broken_world_files_name_the_key(text, key, words):
         parse_world(text, source='broken.yaml')
     msg = str(e.value)
     assert msg.startswith('broken.yaml: ') and key in msg and words in msg, msg
+
+
+def test_a_world_of_too_many_obstacles_is_refused_before_anything_is_built():
+    import time
+    posts = [{'type': 'cylinder', 'center': [50.0 + i * 1e-3, 9.0], 'radius': 0.01}
+             for i in range(MAX_OBSTACLES + 1)]
+    cloud = [{'type': 'points', 'points': [[50.0, 9.0, 0.5]] * (10 * MAX_OBSTACLES)}]
+    for obstacles, key in ((posts, 'obstacles'), (cloud, 'obstacles[0].points')):
+        doc = {'start': {'position': [0.0, 0.0, 0.0]}, 'goal': {'position': [5.0, 0.0, 0.0]},
+               'obstacles': obstacles}
+        t0 = time.monotonic()
+        with pytest.raises(WorldError, match='obstacles: more than') as e:
+            world_from_document(doc, source='huge.yaml')
+        assert str(e.value).startswith(f'huge.yaml: {key}: ')
+        assert time.monotonic() - t0 < 5.0          # refused before anything is built
 
 
 def test_missing_file_is_a_world_error(tmp_path):

@@ -5,6 +5,7 @@ The ROS nodes read one snapshot of their parameters per cycle and turn it into t
 frozen structs with the same functions the offline tools use on ``config/*.yaml``.
 """
 
+import math
 from typing import Any, Dict, Mapping, Optional
 
 from .dynamic_window import DwaParams
@@ -43,8 +44,50 @@ def detector_params(values: Mapping[str, Any]) -> DetectorParams:
     return build(DetectorParams, values)
 
 
+#: Rollout steps (candidates x horizon / rollout_dt) the window may evaluate per second of
+#: control period: 200 000 a cycle at 10 Hz.  On the 2-core bench machine 60 000 steps
+#: (2 000 rollouts over 3 s) cost 3.5 ms of a step with 10 000 points (``bench step``), so a
+#: cycle at the budget spends about an eighth of its period on the window.
+ROLLOUT_STEPS_PER_S = 2_000_000
+#: Wavefront cells ((2 guide.radius / guide.resolution)^2) of one replan: the default grid
+#: (6 400 cells) replans in about 4 ms; 50 000 (an 11 m radius at 10 cm) in about half a
+#: 10 Hz period, which the node spends after the command is out.
+GUIDE_CELL_BUDGET = 50_000
+
+
+def compute_problems(cfg: PlannerConfig) -> Optional[str]:
+    """
+    Tell whether a configuration fits the compute budget of its control period.
+
+    Each value may lie inside its declared range while the set as a whole cannot run in real
+    time (1 000 x 1 000 candidates: a cycle of seconds and gigabytes); such a set is refused
+    with the figures.  None when it fits.
+    """
+    d = cfg.dwa
+    steps = max(1, int(round(d.horizon_s / d.rollout_dt)))
+    budget = int(ROLLOUT_STEPS_PER_S * cfg.control_period)
+    for where, candidates in (('land', d.v_samples * d.w_samples),
+                              ('water', d.v_samples_3d * d.w_samples_3d * d.vz_samples)):
+        if candidates * steps > budget:
+            return (f'{where}: {candidates} rollouts x {steps} steps = {candidates * steps} '
+                    f'exceeds the compute budget of {budget} rollout steps a cycle at '
+                    f'{1.0 / cfg.control_period:g} Hz (fewer samples, a shorter '
+                    'dwa.horizon_s or a longer dwa.rollout_dt)')
+    g = cfg.guide
+    if g.enabled:
+        cells = int(math.ceil(2.0 * g.radius / g.resolution)) ** 2
+        if cells > GUIDE_CELL_BUDGET:
+            return (f'guide: {cells} wavefront cells (guide.radius {g.radius:g} m at '
+                    f'guide.resolution {g.resolution:g} m) exceed the budget of '
+                    f'{GUIDE_CELL_BUDGET} (a smaller radius or coarser cells)')
+    return None
+
+
 def planner_problems(cfg: PlannerConfig) -> Optional[str]:
-    """Cross-field checks of a planner configuration; None when usable."""
+    """Cross-field checks of a planner configuration, the compute budget too; None when usable."""
+    problem = compute_problems(cfg)
+    if problem:
+        return problem
     d = cfg.dwa
     if d.heading_weight + d.distance_weight + d.velocity_weight <= 0.0:
         return 'dwa weights are all zero: nothing to choose a trajectory by'

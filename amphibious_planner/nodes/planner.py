@@ -206,6 +206,7 @@ class Planner(Node):
         self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0,
                          'limits': 0}
         self.errors = 0
+        self.overruns = 0               # cycles that took longer than the control period
         self.cycles = 0
         self._cycle_ms = 0.0
         self._status = 'starting'
@@ -627,6 +628,8 @@ class Planner(Node):
         self._last_publish = time.monotonic()
         self.cycles += 1
         self._cycle_ms = 1e3 * (time.perf_counter() - t0)
+        if self._cycle_ms > 1e3 * self._period:
+            self.overruns += 1          # the command went out late; said in diagnostics
         if debug is not None:       # after the command: RViz must not delay it
             try:
                 self._publish_debug(*debug)
@@ -680,6 +683,7 @@ class Planner(Node):
             KeyValue(key='cycle_ms', value=f'{self._cycle_ms:.2f}'),
             KeyValue(key='cycles', value=str(self.cycles)),
             KeyValue(key='errors', value=str(self.errors)),
+            KeyValue(key='overruns', value=str(self.overruns)),
             KeyValue(key='odom_age_s', value=age(self._odom.stamp)),
             KeyValue(key='obstacles_age_s', value=age(self._cloud.stamp)),
             KeyValue(key='scan_age_s', value=age(self._scan.stamp)),

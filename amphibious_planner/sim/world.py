@@ -232,6 +232,9 @@ def distance_to_polygon_edges(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray
 
 
 # ---------------------------------------------------------------------- loading
+#: Obstacles a world file may hold (a BARN world has about 300; each is a MuJoCo geom and
+#: a column of the exact ground-truth distance).
+MAX_OBSTACLES = 20_000
 _TOP_KEYS = {'name', 'start', 'goal', 'robot', 'obstacles', 'water', 'bounds'}
 _REQUIRED = {'start', 'goal'}
 
@@ -335,6 +338,14 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
     obstacles = doc.get('obstacles', []) or []
     if not isinstance(obstacles, list):
         r.fail('obstacles', f'expected a list, got {type(obstacles).__name__}')
+
+    def too_many(count: int, key: str) -> None:
+        if count > MAX_OBSTACLES:
+            r.fail(key, f'{count} obstacles: more than the {MAX_OBSTACLES} a world may hold '
+                   '(spheres, cylinders and points together; each is a MuJoCo geom and a '
+                   'column of the exact ground-truth distances)')
+    too_many(len(obstacles), 'obstacles')
+    point_count = 0
     for i, ob in enumerate(obstacles):
         key = f'obstacles[{i}]'
         if not isinstance(ob, dict) or 'type' not in ob:
@@ -357,6 +368,8 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
             pts = ob['points']
             if not isinstance(pts, list) or not pts:
                 r.fail(f'{key}.points', 'expected a non-empty list of [x, y, z]')
+            point_count += len(pts)
+            too_many(len(obstacles) - 1 + point_count, f'{key}.points')
             arr = np.array([r.vector(p, f'{key}.points[{j}]') for j, p in enumerate(pts)])
             groups.append(np.full(len(arr), len(points), dtype=int))
             points.append(arr)

@@ -33,7 +33,8 @@ import sys
 import time
 from typing import Dict, List, Optional
 
-from .common import ArgumentParser, check_output_file, fail, load_world_arg, UsageError
+from .common import (ArgumentParser, check_output_file, fail, load_world_arg, UsageError,
+                     write_plot)
 from ..resources import config_path, world_path
 from ..sim.profiles import PROFILES
 from ..sim.sensors import ROBOT_SENSOR_TRANSFORMS
@@ -280,15 +281,18 @@ def main(argv: Optional[List[str]] = None) -> int:
         rclpy.get_global_executor().shutdown(timeout_sec=1.0)   # releases its handles
         monitor.destroy_node()
         rclpy.try_shutdown()
-    if args.plot:
+
+    def plot():
         from .plotting import plot_run
         plot_run(world, monitor.as_result(summary), args.plot)
-        summary['plot'] = args.plot
+    plotted = write_plot(summary, args.plot, plot)
     summary['exit_codes'] = codes
     say(f'bringup: {summary["status"]}; children exited with {codes}')
     print(json.dumps(summary), flush=True)
     clean = all(c in (0, -signal.SIGINT, -signal.SIGTERM) for c in codes.values())
-    return 1 if died or not clean else 0
+    if not plotted:
+        sys.stderr.write(f'bringup: error: could not write the plot {summary["plot_error"]}\n')
+    return 1 if died or not clean or not plotted else 0
 
 
 if __name__ == '__main__':

@@ -8,7 +8,7 @@ parameter file, argument), as DESIGN.md asks of ``simulate``.
 import argparse
 import os
 import sys
-from typing import Any, Dict, NoReturn, Optional
+from typing import Any, Callable, Dict, NoReturn, Optional
 
 from ..core.config import load_section, planner_config, planner_problems
 from ..resources import config_path, world_path
@@ -84,6 +84,25 @@ def check_output_file(option: str, path: Optional[str], suffixes=PLOT_FORMATS) -
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UsageError(f'{option} {path}: folder {folder} does not exist')
+
+
+def write_plot(summary: Dict[str, Any], path: Optional[str], write: Callable[[], None]) -> bool:
+    """
+    Write the run's plot after the run without losing the run if that fails.
+
+    :param write: writes ``path``; any error it raises is kept in ``summary['plot_error']``
+        (the summary is still printed, the program exits non-zero) instead of escaping.
+    :return: False when writing failed.
+    """
+    if not path:
+        return True
+    try:
+        write()
+    except Exception as e:  # noqa: B902 - a full disk or a plotting fault: the run is kept
+        summary['plot_error'] = f'{path}: {type(e).__name__}: {e}'
+        return False
+    summary['plot'] = path
+    return True
 
 
 def fail(prog: str, error: Exception) -> NoReturn:

@@ -18,7 +18,7 @@ import sys
 from typing import List, Optional
 
 from .common import (add_config_arguments, ArgumentParser, check_output_file, fail,
-                     load_configs, load_world_arg, UsageError)
+                     load_configs, load_world_arg, UsageError, write_plot)
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 from ..sim.mjcf import MjcfError
 from ..sim.profiles import PROFILES
@@ -87,10 +87,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     except MjcfError as e:
         fail('simulate', e)
     summary = result.summary()
-    if args.plot:
+
+    def plot():
         from .plotting import plot_run
         plot_run(world, result, args.plot)
-        summary['plot'] = args.plot
+    plotted = write_plot(summary, args.plot, plot)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -104,9 +105,11 @@ def main(argv: Optional[List[str]] = None) -> int:
               f'medium switches {summary["medium_switches"]}, '
               f'virtual goals {summary["virtual_goals"]}, contacts {summary["contacts"]}, '
               f'odometry error {summary["odometry_error_m"]} m')
-        if args.plot:
+        if args.plot and plotted:
             print(f'plot written to {args.plot}')
-    return 0
+    if not plotted:
+        sys.stderr.write(f'simulate: error: could not write the plot {summary["plot_error"]}\n')
+    return 0 if plotted else 1
 
 
 if __name__ == '__main__':
