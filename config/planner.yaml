@@ -142,3 +142,5 @@
     publish_markers: true
     # True: each odometry message runs one cycle at once (odometry-to-command latency = compute time; odometry faster than control_rate is thinned to that rate, and a late message followed by an on-time one runs both), the timer only stops the robot when odometry is stale.  False: cycles run on the control_rate timer. (read only: set at start-up)
     cycle_on_odometry: true
+    # False: the safety-critical parameters (expect_obstacles, odom_timeout, obstacle_timeout, robot_radius, dwa.safety_margin) are fixed at start-up, since any node on the graph can set parameters.  True: they may be changed at run time as well. (read only: set at start-up)
+    allow_unsafe_runtime_changes: false

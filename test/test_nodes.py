@@ -555,3 +555,33 @@ def test_a_parameter_set_beyond_the_compute_budget_is_refused_with_the_figures(r
     node._stop_reason = lambda now: time.sleep(1.2 * node._period) or 'no_goal'
     node._cycle()
     assert node.overruns == 1
+
+
+def test_safety_critical_parameters_are_fixed_at_run_time_unless_allowed(ros):
+    locked = ros.add(Planner(context=ros.context))
+    for name, value in (('expect_obstacles', False), ('odom_timeout', 60.0),
+                        ('robot_radius', 0.01), ('dwa.safety_margin', 0.0)):
+        kind = Parameter.Type.BOOL if isinstance(value, bool) else Parameter.Type.DOUBLE
+        r = locked.set_parameters([Parameter(name, kind, value)])[0]
+        assert not r.successful and 'safety-critical' in r.reason, (name, r.reason)
+    assert locked.get_parameter('expect_obstacles').value is True
+    assert locked._config.robot_radius == 0.3
+    assert locked.set_parameters([Parameter('apf.k_att', Parameter.Type.DOUBLE, 18.0)])[0] \
+        .successful                                     # the rest stays tunable
+    allowed = ros.add(Planner(context=ros.context, namespace='allowed', parameter_overrides=[
+        Parameter('allow_unsafe_runtime_changes', Parameter.Type.BOOL, True)]))
+    assert allowed.set_parameters([Parameter('odom_timeout', Parameter.Type.DOUBLE, 0.5)])[0] \
+        .successful
+
+
+def test_a_second_planner_on_the_same_cmd_vel_is_reported(ros):
+    first = ros.add(Planner(context=ros.context))
+    statuses = []
+    drv = ros.add(ros_node_wall(ros, 'status_probe'))
+    drv.create_subscription(String, 'planner/status', lambda m: statuses.append(m.data), 10)
+    ros.spin_for(1.5)
+    assert not any(s.startswith('cmd_vel_shared') for s in statuses)
+    ros.add(Planner(context=ros.context))            # the same name and namespace
+    assert ros.spin_until(lambda: 'cmd_vel_shared: 2 publishers on /cmd_vel' in statuses,
+                          timeout=6.0), statuses[-5:]
+    assert first._cmd_writers == 2

@@ -320,7 +320,16 @@ PLANNER_NODE_SPECS: Tuple[ParamSpec, ...] = (
               'that rate, and a late message followed by an on-time one runs both), '
               'the timer only stops the robot when odometry is stale.  False: cycles run '
               'on the control_rate timer.', read_only=True),
+    bool_spec('allow_unsafe_runtime_changes', False,
+              'False: the safety-critical parameters (expect_obstacles, odom_timeout, '
+              'obstacle_timeout, robot_radius, dwa.safety_margin) are fixed at start-up, '
+              'since any node on the graph can set parameters.  True: they may be changed '
+              'at run time as well.', read_only=True),
 )
+
+#: Parameters that only ``allow_unsafe_runtime_changes`` lets change at run time.
+SAFETY_CRITICAL = ('expect_obstacles', 'odom_timeout', 'obstacle_timeout', 'robot_radius',
+                   'dwa.safety_margin')
 
 #: The dynamics server's own parameter beside the limit sets.
 DYNAMICS_NODE_SPECS: Tuple[ParamSpec, ...] = (

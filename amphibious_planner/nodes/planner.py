@@ -65,7 +65,8 @@ from ..core.dynamics import DynamicLimits
 from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
 from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
-from ..core.parameters import LIMIT_FIELDS, PLANNER_NODE_SPECS, PLANNER_SPECS, resolve
+from ..core.parameters import (LIMIT_FIELDS, PLANNER_NODE_SPECS, PLANNER_SPECS, resolve,
+                               SAFETY_CRITICAL)
 from ..core.sensor_points import SensorFrames
 
 #: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
@@ -207,6 +208,7 @@ class Planner(Node):
                          'limits': 0}
         self.errors = 0
         self.overruns = 0               # cycles that took longer than the control period
+        self._cmd_writers = 1           # publishers on cmd_vel, this node's included
         self.cycles = 0
         self._cycle_ms = 0.0
         self._status = 'starting'
@@ -300,6 +302,11 @@ class Planner(Node):
 
     # ------------------------------------------------------------------ parameters
     def _validate(self, params) -> SetParametersResult:
+        locked = [p.name for p in params if p.name in SAFETY_CRITICAL]
+        if locked and not self.get_parameter('allow_unsafe_runtime_changes').value:
+            return SetParametersResult(successful=False, reason=(
+                f'{", ".join(locked)}: safety-critical, fixed at start-up (start the planner '
+                'with allow_unsafe_runtime_changes:=true to change it at run time)'))
         for p in params:
             if p.name == 'sensor_transforms':
                 try:
@@ -669,10 +676,19 @@ class Planner(Node):
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: planner',
                               hardware_id='planner')
         stopped = self._status not in ('tracking', 'escaping_local_minimum', GOAL_REACHED)
+        # a graph check: another node commanding the same cmd_vel (a second planner in this
+        # namespace, a teleop left running) interleaves its commands with ours
+        writers = self.count_publishers(self._cmd.topic_name)
+        shared = f'cmd_vel_shared: {writers} publishers on {self._cmd.topic_name}' \
+            if writers > 1 else None
+        if shared is not None and writers != self._cmd_writers:
+            self.get_logger().warning(shared)
+            self._status_pub.publish(String(data=shared))
+        self._cmd_writers = writers
         st.level = DiagnosticStatus.ERROR if self._status.startswith('error') else \
-            DiagnosticStatus.WARN if stopped or self._status == UNREACHABLE else \
+            DiagnosticStatus.WARN if stopped or self._status == UNREACHABLE or shared else \
             DiagnosticStatus.OK
-        st.message = self._status
+        st.message = self._status if shared is None else f'{self._status}; {shared}'
         r = self._result
 
         def age(stamp):
@@ -684,6 +700,7 @@ class Planner(Node):
             KeyValue(key='cycles', value=str(self.cycles)),
             KeyValue(key='errors', value=str(self.errors)),
             KeyValue(key='overruns', value=str(self.overruns)),
+            KeyValue(key='cmd_vel_publishers', value=str(writers)),
             KeyValue(key='odom_age_s', value=age(self._odom.stamp)),
             KeyValue(key='obstacles_age_s', value=age(self._cloud.stamp)),
             KeyValue(key='scan_age_s', value=age(self._scan.stamp)),
