@@ -8,6 +8,8 @@ planner status and the simulator's ground truth.
 
 import json
 import math
+import os
+import signal
 import subprocess
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -133,10 +135,10 @@ def test_two_namespaced_robots_in_one_domain_both_reach_their_goals(tmp_path):
         assert 'clock_jumped_back' not in err and 'jumped back' not in err, err[-2000:]
 
 
-def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack(tmp_path):
+def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack_and_restarts_a_dead_node(
+        tmp_path):
     # bringup --no-sim on the wall clock; this test is the robot's sensor stack: odometry,
     # an empty scan, atmospheric pressure and a goal 2 m ahead; the planner must drive
-    import signal
     import time
 
     from geometry_msgs.msg import PoseStamped, Twist
@@ -181,6 +183,14 @@ def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack(tmp_path):
         node.create_timer(0.05, feed)
         assert ros.spin_until(lambda: any(v > 0.0 for v in forward), timeout=40.0), \
             (forward[-5:], proc.poll())
+        # a node that dies is restarted, and the robot drives on meanwhile (the planner keeps
+        # the last limits while the server is away)
+        server = child_pid(proc.pid, 'dynamics_server')
+        os.kill(server, signal.SIGKILL)
+        assert ros.spin_until(lambda: child_pid(proc.pid, 'dynamics_server') not in
+                              (None, server), timeout=15.0), proc.poll()
+        n = len(forward)
+        assert ros.spin_until(lambda: len(forward) > n + 10 and forward[-1] > 0.0, timeout=15.0)
         ros.spin_for(2.5)       # bringup's monitor sees a status (one a second at least)
     finally:
         ros.close()
@@ -194,6 +204,25 @@ def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack(tmp_path):
     assert summary['reached'] is None and summary['profile'] is None
     assert summary['planner_status'] in ('tracking', 'odometry_stale', 'obstacles_stale'), summary
     assert summary['odometry_messages'] > 0 and summary['stopped_because'] == 'SIGINT'
+    assert [(r['node'], r['exit_code']) for r in summary['restarts']] == \
+        [('dynamics_server', -signal.SIGKILL)]
     bad = subprocess.run([executable('bringup'), '--no-sim', '--world', 'amphibious_demo'],
                          capture_output=True, text=True, env=env, timeout=60)
     assert bad.returncode == 2 and 'not with --no-sim' in bad.stderr
+
+
+def child_pid(parent: int, name: str):
+    """Return the pid of ``parent``'s child running node ``name``, or None."""
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f'/proc/{entry}/stat') as f:
+                ppid = int(f.read().rsplit(')', 1)[1].split()[1])
+            with open(f'/proc/{entry}/cmdline', 'rb') as f:
+                cmd = f.read().split(b'\0')
+        except OSError:
+            continue                # gone meanwhile
+        if ppid == parent and f'amphibious_planner.nodes.{name}'.encode() in cmd:
+            return int(entry)
+    return None

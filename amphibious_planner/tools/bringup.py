@@ -117,13 +117,19 @@ def namespace_arguments(namespace: str, own_clock: bool = True) -> List[str]:
 
 
 def start_nodes(world: str, namespace: str, rtf: float, extra: Dict[str, List[str]],
-                nodes=NODES, sim_time: bool = True, log=None) -> Dict[str, subprocess.Popen]:
-    """Start ``nodes`` as child processes (output to ``log``, a file, if given)."""
+                nodes=NODES, sim_time: bool = True, log=None,
+                own_clock: Optional[bool] = None) -> Dict[str, subprocess.Popen]:
+    """
+    Start ``nodes`` as child processes (output to ``log``, a file, if given).
+
+    :param own_clock: the simulator's clock is in the namespace (default: when ``nodes``
+        holds the simulator).
+    """
     procs = {}
     for name in nodes:
         cmd = node_command(name, [sys.executable, '-m', f'amphibious_planner.nodes.{name}'],
                            world, namespace, rtf, extra.get(name, []), sim_time,
-                           own_clock='fish_sim' in nodes)
+                           own_clock='fish_sim' in nodes if own_clock is None else own_clock)
         procs[name] = subprocess.Popen(cmd, preexec_fn=die_with_parent, stdout=log,
                                        stderr=subprocess.STDOUT if log else None)
     return procs
@@ -164,8 +170,54 @@ def stop_nodes(procs: Dict[str, subprocess.Popen], grace: float = 5.0) -> Dict[s
     return {n: p.wait() for n, p in procs.items()}
 
 
+#: Restarts of one node before bringup ends the run, and the first back-off (doubling), s.
+MAX_RESTARTS = 3
+RESTART_BACKOFF_S = 1.0
+
+
 class _Stop(Exception):
     pass
+
+
+class Supervisor:
+    """
+    Restart the children that die, with back-off; give up on the simulator at once.
+
+    A node that dies is started again after ``RESTART_BACKOFF_S`` (doubling with each of its
+    restarts), at most ``MAX_RESTARTS`` times; the planner rides out a dynamics server or a
+    detector that is away meanwhile (it keeps the last limits and the latched medium), and
+    stops the robot while the planner itself is away (no command: the simulator's command
+    timeout).  The simulator is the run: when it dies the run ends.
+    """
+
+    def __init__(self, procs: Dict[str, subprocess.Popen], start, say):
+        self.procs = procs
+        self._start = start
+        self._say = say
+        self.log: List[Dict] = []           # one entry per restart, for the summary
+        self._count: Dict[str, int] = {}
+        self._due: Dict[str, tuple] = {}    # name -> (restart time, exit code)
+
+    def check(self, wall: float) -> Optional[str]:
+        """Restart what is due; return why the run must end, or None."""
+        for name, p in self.procs.items():
+            if p.poll() is None or name in self._due:
+                continue
+            n = self._count.get(name, 0)
+            if name == 'fish_sim' or n >= MAX_RESTARTS:
+                return f'{name} exited with {p.returncode}' + (
+                    f' after {n} restarts' if n else '')
+            wait = RESTART_BACKOFF_S * 2 ** n
+            self._due[name] = (wall + wait, p.returncode)
+            self._say(f'bringup: {name} exited with {p.returncode}; restarting it in '
+                      f'{wait:g} s ({n + 1} of {MAX_RESTARTS})')
+        for name, (when, code) in list(self._due.items()):
+            if wall >= when:
+                del self._due[name]
+                self.procs[name] = self._start(name)
+                self._count[name] = self._count.get(name, 0) + 1
+                self.log.append({'node': name, 'exit_code': code, 'at_wall_s': round(wall, 3)})
+        return None
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -240,6 +292,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                namespace_arguments(args.namespace, own_clock=world is not None))
     monitor = Monitor(world, None if world is None else args.profile)
     recorder = None
+    supervisor = None
     t_start = time.monotonic()
     died = None
     try:
@@ -247,18 +300,20 @@ def main(argv: Optional[List[str]] = None) -> int:
             from .recording import Recorder, run_topics
             recorder = Recorder(monitor, args.record, run_topics(world is not None),
                                 definitions)
-        procs = start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
-                            extra, nodes=ROBOT_NODES if world is None else NODES,
-                            sim_time=sim_time)
+        def start(names):
+            return start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
+                               extra, nodes=names, sim_time=sim_time,
+                               own_clock=world is not None)
+        procs = start(ROBOT_NODES if world is None else NODES)
+        supervisor = Supervisor(procs, lambda name: start((name,))[name], say)
         last_report = 0.0
         while True:
             rclpy.spin_once(monitor, timeout_sec=0.05)
             monitor.send_goal_if_due()
-            for name, p in procs.items():
-                if p.poll() is not None:
-                    died = f'{name} exited with {p.returncode}'
-                    raise _Stop()
             wall = time.monotonic() - t_start
+            died = supervisor.check(wall)
+            if died:
+                raise _Stop()
             if wall - last_report >= 5.0:
                 last_report = wall
                 say(monitor.progress_line(wall))
@@ -276,6 +331,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         codes = stop_nodes(procs) if procs else {}
         wall = time.monotonic() - t_start
         summary = monitor.summary(wall, died or stop_reason['why'] or 'stopped')
+        summary['restarts'] = supervisor.log if supervisor is not None else []
         if recorder is not None:
             summary['recording'] = {'file': args.record, 'messages': recorder.close()}
         rclpy.get_global_executor().shutdown(timeout_sec=1.0)   # releases its handles
