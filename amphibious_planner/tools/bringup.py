@@ -300,6 +300,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             from .recording import Recorder, run_topics
             recorder = Recorder(monitor, args.record, run_topics(world is not None),
                                 definitions)
+
         def start(names):
             return start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
                                extra, nodes=names, sim_time=sim_time,
