@@ -10,7 +10,7 @@ from amphibious_planner.nodes.conversions import (points_to_cloud, sec_to_stamp,
                                                   state_to_odom)
 from amphibious_planner.nodes.dynamics_server import DynamicsServer
 from amphibious_planner.nodes.environment_detector import EnvironmentDetector
-from amphibious_planner.nodes.planner import CycleCredit, Planner
+from amphibious_planner.nodes.planner import CycleCredit, Planner, RESTORE_AFTER
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 import numpy as np
@@ -554,7 +554,16 @@ def test_a_parameter_set_beyond_the_compute_budget_is_refused_with_the_figures(r
     assert node.overruns == 0
     node._stop_reason = lambda now: time.sleep(1.2 * node._period) or 'no_goal'
     node._cycle()
-    assert node.overruns == 1
+    assert node.overruns == 1 and not node.degraded
+    # three in a row: a coarser window (the configured one is kept for later)
+    node._cycle()
+    node._cycle()
+    assert node.overruns == 3 and node.degraded
+    assert node._planner.config.dwa.v_samples == 10 and node._config.dwa.v_samples == 20
+    # quick cycles again: after RESTORE_AFTER of them the configured window is back
+    for _ in range(RESTORE_AFTER):
+        node._account_time(1.0)
+    assert not node.degraded and node._planner.config.dwa.v_samples == 20
 
 
 def test_safety_critical_parameters_are_fixed_at_run_time_unless_allowed(ros):

@@ -29,6 +29,7 @@ server answers, then followed through ``/parameter_events``.  If the server disa
 last limits are kept (with a WARN); when it returns, it is followed again.
 """
 
+from dataclasses import replace
 import math
 import time
 import traceback
@@ -71,6 +72,10 @@ from ..core.sensor_points import SensorFrames
 
 #: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
 STOP_ACK_S = 0.5
+#: Cycles in a row over the control period before the window is made coarser, and cycles
+#: in a row under half of it before the configured window is back.
+DEGRADE_AFTER = 3
+RESTORE_AFTER = 100
 #: A step back of the node clock of at most this many control periods is tolerated.
 CLOCK_STEP_BACK = 1.0
 
@@ -208,6 +213,8 @@ class Planner(Node):
                          'limits': 0}
         self.errors = 0
         self.overruns = 0               # cycles that took longer than the control period
+        self.degraded = False           # planning on a coarser window for lack of time
+        self._late = self._quick = 0    # cycles in a row over the period / under half of it
         self._cmd_writers = 1           # publishers on cmd_vel, this node's included
         self.cycles = 0
         self._cycle_ms = 0.0
@@ -334,6 +341,7 @@ class Planner(Node):
             # Whole-struct swap: the next cycle sees either the old or the new set.
             self._config = planner_config(snapshot(self, PLANNER_SPECS))
             self._planner.set_config(self._config)
+            self.degraded = False       # a new set gets its own chance
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
@@ -635,8 +643,7 @@ class Planner(Node):
         self._last_publish = time.monotonic()
         self.cycles += 1
         self._cycle_ms = 1e3 * (time.perf_counter() - t0)
-        if self._cycle_ms > 1e3 * self._period:
-            self.overruns += 1          # the command went out late; said in diagnostics
+        self._account_time(self._cycle_ms)
         if debug is not None:       # after the command: RViz must not delay it
             try:
                 self._publish_debug(*debug)
@@ -659,6 +666,41 @@ class Planner(Node):
             self._status_pub.publish(String(data=status))
             self._last_status_pub = now
         self._status = status
+
+    def _account_time(self, cycle_ms: float) -> None:
+        """
+        Count a cycle over its period, and degrade rather than stall.
+
+        After ``DEGRADE_AFTER`` of them in a row the planner works on a coarser window (half
+        the samples on every axis) until ``RESTORE_AFTER`` cycles in a row have taken under
+        half the period.
+        """
+        period_ms = 1e3 * self._period
+        if cycle_ms > period_ms:
+            self.overruns += 1          # the command went out late; said in diagnostics
+            self._late += 1
+            self._quick = 0
+        else:
+            self._late = 0
+            self._quick = self._quick + 1 if cycle_ms < 0.5 * period_ms else 0
+        if not self.degraded and self._late >= DEGRADE_AFTER:
+            d = self._config.dwa
+            coarse = replace(d, v_samples=max(3, d.v_samples // 2),
+                             w_samples=max(3, d.w_samples // 2),
+                             v_samples_3d=max(3, d.v_samples_3d // 2),
+                             w_samples_3d=max(3, d.w_samples_3d // 2),
+                             vz_samples=max(1, d.vz_samples // 2))
+            self._planner.set_config(replace(self._config, dwa=coarse))
+            self.degraded = True
+            self.get_logger().warning(
+                f'{self._late} cycles in a row over the {period_ms:.0f} ms period: planning '
+                f'on a coarser window ({coarse.v_samples} x {coarse.w_samples} on land, '
+                f'{coarse.v_samples_3d} x {coarse.w_samples_3d} x {coarse.vz_samples} under '
+                'water) until the cycles are quick again')
+        elif self.degraded and self._quick >= RESTORE_AFTER:
+            self._planner.set_config(self._config)
+            self.degraded = False
+            self.get_logger().info('cycles quick again: the configured window is back')
 
     def _publish_debug(self, result: PlanResult, position: np.ndarray) -> None:
         stamp = self.get_clock().now().to_msg()
@@ -700,6 +742,7 @@ class Planner(Node):
             KeyValue(key='cycles', value=str(self.cycles)),
             KeyValue(key='errors', value=str(self.errors)),
             KeyValue(key='overruns', value=str(self.overruns)),
+            KeyValue(key='degraded', value=str(self.degraded).lower()),
             KeyValue(key='cmd_vel_publishers', value=str(writers)),
             KeyValue(key='odom_age_s', value=age(self._odom.stamp)),
             KeyValue(key='obstacles_age_s', value=age(self._cloud.stamp)),
