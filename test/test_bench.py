@@ -5,6 +5,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 
 from ros_harness import fresh_domain, ros_env
 
@@ -32,6 +33,17 @@ def test_bench_step_quick_json_shape_and_files(tmp_path):
     with open(tmp_path / 'step.csv') as f:
         assert len(list(csv.DictReader(f))) == len(rows)
     assert (tmp_path / 'step.png').stat().st_size > 10_000
+
+
+def test_bench_refuses_an_output_folder_it_cannot_write_before_running(tmp_path):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('')
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
+                          '--out', str(blocker / 'out')],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and 'cannot create the folder' in out.stderr, out.stderr
+    assert time.monotonic() - t0 < 30.0                # refused, not run
 
 
 def test_bench_rejects_bad_arguments():

@@ -494,6 +494,14 @@ def main(argv: Optional[List[str]] = None) -> int:
             raise UsageError('--reps must be >= 1')
         if args.cycles is not None and args.cycles < 10:
             raise UsageError('--cycles must be >= 10')
+        # before the run, not after an hour of it
+        try:
+            os.makedirs(args.out, exist_ok=True)
+        except OSError as e:
+            raise UsageError(f'--out {args.out}: cannot create the folder ({e.strerror})') \
+                from None
+        if not os.access(args.out, os.W_OK):
+            raise UsageError(f'--out {args.out}: the folder is not writable')
     except UsageError as e:
         fail('bench', e)
     t0 = time.perf_counter()
