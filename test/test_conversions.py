@@ -72,6 +72,8 @@ def test_cloud_round_trip_and_empty():
     (lambda m: setattr(m, 'row_step', 3), 'row_step'),
     (lambda m: setattr(m, 'point_step', 8), 'does not fit point_step'),
     (lambda m: setattr(m.fields[1], 'count', 3), 'not a float32 scalar'),
+    (lambda m: (setattr(m, 'height', 2000), setattr(m, 'width', 1000)),
+     '2000000 points: more than the 1000000'),
 ])
 def test_malformed_clouds_are_rejected(mutate, words):
     msg = make_cloud(PTS)

@@ -506,9 +506,12 @@ def test_a_stalled_sim_clock_stops_the_robot_on_the_steady_clock(ros):
                           step=feed)
     stalled = time.monotonic()
     statuses.clear()
-    assert ros.spin_until(lambda: 'clock_stalled' in statuses, timeout=3.0,
+
+    def zeros():
+        return [t for t, m in received if t > stalled and m.linear.x == 0.0]
+    assert ros.spin_until(lambda: 'clock_stalled' in statuses and zeros(), timeout=3.0,
                           step=lambda: feed(tick=False))
-    first_zero = next(t for t, m in received if t > stalled and m.linear.x == 0.0)
+    first_zero = zeros()[0]
     bound = plan.get_parameter('odom_timeout').value + plan._period
     assert first_zero - stalled <= bound + 0.3           # + delivery on a loaded host
     assert all(m.linear.x == 0.0 for t, m in received if t > first_zero)

@@ -125,6 +125,11 @@ def pose_to_transform(translation: np.ndarray, rotation: np.ndarray, stamp: Time
 _FLOAT32 = PointField.FLOAT32
 
 
+#: Points a cloud may hold (a 128-beam 3-D lidar sweep has about 260 000; ``bench step``
+#: runs clouds of 100 000 within the cycle).
+MAX_CLOUD_POINTS = 1_000_000
+
+
 def cloud_to_points(msg: PointCloud2) -> np.ndarray:
     """
     Extract x, y, z from a PointCloud2 of any float32 layout; NaN / inf points dropped.
@@ -152,6 +157,9 @@ def cloud_to_points(msg: PointCloud2) -> np.ndarray:
     n = width * height
     if n == 0:
         return np.zeros((0, 3))
+    if n > MAX_CLOUD_POINTS:
+        raise Rejected(f'cloud of {width} x {height} = {n} points: more than the '
+                       f'{MAX_CLOUD_POINTS} a cycle may take (downsample it upstream)')
     if msg.row_step < width * msg.point_step:
         raise Rejected(f'row_step {msg.row_step} < width {width} * point_step '
                        f'{msg.point_step}')

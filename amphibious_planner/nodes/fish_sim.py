@@ -29,6 +29,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import numpy as np
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -193,7 +194,11 @@ class FishSim(Node):
         if self._timer is not None:
             self.destroy_timer(self._timer)
         period = self._dt / self.get_parameter('real_time_factor').value
-        self._timer = self.create_timer(period, self._step)
+        # the simulator's time is its own: stepped on the steady clock, so a jump of the
+        # system clock neither stalls it nor bursts it (nor its command timeout, counted in
+        # simulated time)
+        self._timer = self.create_timer(period, self._step,
+                                        clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
     def _apply(self, params) -> None:
         names = {p.name for p in params}
