@@ -38,15 +38,15 @@
       # Obstacle points in the same or neighbouring cells of this size form one obstacle, which repels from its nearest point (density-independent repulsion), m. [0.01 .. 5]
       obstacle_merge_distance: 0.15
     dwa:
-      # On land: surge speed samples across the window. [1 .. 1000]
+      # On land: surge speed samples across the window (with w_samples within the compute budget, see config.ROLLOUT_STEPS_PER_S). [1 .. 200]
       v_samples: 20
-      # On land: yaw rate samples across the window. [1 .. 1000]
+      # On land: yaw rate samples across the window. [1 .. 200]
       w_samples: 21
-      # Under water: surge speed samples. [1 .. 1000]
+      # Under water: surge speed samples. [1 .. 100]
       v_samples_3d: 10
-      # Under water: yaw rate samples. [1 .. 1000]
+      # Under water: yaw rate samples. [1 .. 100]
       w_samples_3d: 11
-      # Under water: heave speed samples. [1 .. 1000]
+      # Under water: heave speed samples. [1 .. 50]
       vz_samples: 5
       # Rollout horizon, s. [0.1 .. 30]
       horizon_s: 3.0
@@ -79,7 +79,7 @@
     guide:
       # Hybrid planner: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
       enabled: true
-      # Half side of the wavefront grid centred on the robot, m (about the sensor range). [0.5 .. 50]
+      # Half side of the wavefront grid centred on the robot, m (about the sensor range). [0.5 .. 20]
       radius: 4.0
       # Cell size of the wavefront grid, m. [0.01 .. 1]
       resolution: 0.1

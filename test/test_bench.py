@@ -149,3 +149,18 @@ def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):
         assert len(list(csv.DictReader(f))) == len(rows)
     assert (tmp_path / 'loop_latency.png').stat().st_size > 10_000
     assert 'planner' in (tmp_path / 'loop_nodes.log').read_text()
+
+
+def test_results_are_printed_when_the_files_cannot_be_written(tmp_path, capsys, monkeypatch):
+    from amphibious_planner.tools import bench, bench_quality
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(bench_quality, 'plot_quality', disk_full)
+    rc = bench.main(['quality', '--profile', 'ideal', '--families', 'goal_beside_obstacle',
+                     '--per-family', '1', '--barn', '0', '--steps', '20', '--methods',
+                     'hybrid', '--workers', '1', '--json', '--out', str(tmp_path)])
+    out = capsys.readouterr()
+    result = json.loads(out.out.strip().splitlines()[-1])
+    assert rc == 1 and result['runs'] == 1 and 'No space left' in result['artefact_error']
+    assert 'could not write the output of quality' in out.err

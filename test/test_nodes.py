@@ -544,11 +544,11 @@ def test_a_parameter_set_beyond_the_compute_budget_is_refused_with_the_figures(r
     # each value inside its range, the set as a whole far too slow for a 10 Hz cycle
     node = ros.add(Planner(context=ros.context))
     r = node.set_parameters_atomically([
-        Parameter('dwa.v_samples', Parameter.Type.INTEGER, 1000),
-        Parameter('dwa.w_samples', Parameter.Type.INTEGER, 1000)])
-    assert not r.successful and '30000000 exceeds the compute budget' in r.reason, r.reason
+        Parameter('dwa.v_samples', Parameter.Type.INTEGER, 200),
+        Parameter('dwa.w_samples', Parameter.Type.INTEGER, 200)])
+    assert not r.successful and '1200000 exceeds the compute budget' in r.reason, r.reason
     r = node.set_parameters_atomically([
-        Parameter('guide.radius', Parameter.Type.DOUBLE, 50.0),
+        Parameter('guide.radius', Parameter.Type.DOUBLE, 20.0),
         Parameter('guide.resolution', Parameter.Type.DOUBLE, 0.02)])
     assert not r.successful and 'wavefront cells' in r.reason, r.reason
     assert node._config.dwa.v_samples == 20 and node._config.guide.radius == 4.0

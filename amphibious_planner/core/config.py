@@ -60,7 +60,7 @@ def compute_problems(cfg: PlannerConfig) -> Optional[str]:
     Tell whether a configuration fits the compute budget of its control period.
 
     Each value may lie inside its declared range while the set as a whole cannot run in real
-    time (1 000 x 1 000 candidates: a cycle of seconds and gigabytes); such a set is refused
+    time (200 x 200 candidates: 1.2 million rollout steps, a cycle of a second); such a set is refused
     with the figures.  None when it fits.
     """
     d = cfg.dwa

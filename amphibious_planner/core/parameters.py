@@ -129,11 +129,12 @@ APF_SPECS: Tuple[ParamSpec, ...] = (
 )
 
 DWA_SPECS: Tuple[ParamSpec, ...] = (
-    _i('dwa.v_samples', 20, 1, 1000, 'On land: surge speed samples across the window.'),
-    _i('dwa.w_samples', 21, 1, 1000, 'On land: yaw rate samples across the window.'),
-    _i('dwa.v_samples_3d', 10, 1, 1000, 'Under water: surge speed samples.'),
-    _i('dwa.w_samples_3d', 11, 1, 1000, 'Under water: yaw rate samples.'),
-    _i('dwa.vz_samples', 5, 1, 1000, 'Under water: heave speed samples.'),
+    _i('dwa.v_samples', 20, 1, 200, 'On land: surge speed samples across the window '
+       '(with w_samples within the compute budget, see config.ROLLOUT_STEPS_PER_S).'),
+    _i('dwa.w_samples', 21, 1, 200, 'On land: yaw rate samples across the window.'),
+    _i('dwa.v_samples_3d', 10, 1, 100, 'Under water: surge speed samples.'),
+    _i('dwa.w_samples_3d', 11, 1, 100, 'Under water: yaw rate samples.'),
+    _i('dwa.vz_samples', 5, 1, 50, 'Under water: heave speed samples.'),
     _f('dwa.horizon_s', 3.0, 0.1, 30.0, 'Rollout horizon, s.'),
     _f('dwa.rollout_dt', 0.1, 0.01, 1.0, 'Rollout integration step (eq. 19), s.'),
     _f('dwa.heading_weight', 0.2, 0.0, 100.0, 'a: heading term weight (paper Table 2).'),
@@ -170,7 +171,7 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
               'Hybrid planner: follow the shortest path of a local wavefront over '
               'the obstacle cost instead of the bare resultant force (README, "Wavefront '
               'guidance"); false = the paper\'s force only.', 'bool'),
-    _f('guide.radius', 4.0, 0.5, 50.0,
+    _f('guide.radius', 4.0, 0.5, 20.0,
        'Half side of the wavefront grid centred on the robot, m (about the sensor range).'),
     _f('guide.resolution', 0.1, 0.01, 1.0, 'Cell size of the wavefront grid, m.'),
     _f('guide.cost_weight', 2.0, 0.0, 1000.0,

@@ -345,14 +345,19 @@ def quality(args) -> Dict:
                        profiles=profiles, current=args.current, methods=methods,
                        barn_data=barn_data)
     summary = summarise(runs)
-    os.makedirs(args.out, exist_ok=True)
-    csv_path = os.path.join(args.out, 'quality_runs.csv')
-    with open(csv_path, 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=list(runs[0].keys()))
-        w.writeheader()
-        w.writerows(runs)
-    files = [csv_path] + plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4,
-                                      barn_data=barn_data)
+    files, artefact_error = [], None
+    try:                # an hour of runs is not lost to a full disk: the JSON still comes
+        os.makedirs(args.out, exist_ok=True)
+        csv_path = os.path.join(args.out, 'quality_runs.csv')
+        with open(csv_path, 'w', newline='') as f:
+            w = csv.DictWriter(f, fieldnames=list(runs[0].keys()))
+            w.writeheader()
+            w.writerows(runs)
+        files.append(csv_path)
+        files += plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4,
+                              barn_data=barn_data)
+    except Exception as e:  # noqa: B902 - disk full, a plotting fault: keep the results
+        artefact_error = f'{type(e).__name__}: {e}'
 
     def pick(family, method, key, profile):
         return next((s[key] for s in summary if s['family'] == family and
@@ -378,10 +383,13 @@ def quality(args) -> Dict:
         if profile == 'ideal':
             figs[profile]['traditional_apf_success_u_trap'] = pick(
                 'u_trap', 'traditional_apf', 'success_rate', profile)
-    return {'summary': summary, 'runs': len(runs), 'figures': figs, 'files': files,
-            'per_family': per, 'barn_worlds': barn, 'steps': steps,
-            'barn_source': barn_data or GENERATED_BARN,
-            'families': list(families), 'profiles': list(profiles)}
+    out = {'summary': summary, 'runs': len(runs), 'figures': figs, 'files': files,
+           'per_family': per, 'barn_worlds': barn, 'steps': steps,
+           'barn_source': barn_data or GENERATED_BARN,
+           'families': list(families), 'profiles': list(profiles)}
+    if artefact_error:
+        out['artefact_error'] = artefact_error
+    return out
 
 
 def loop(args) -> Dict:
@@ -520,7 +528,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     result['quick'] = args.quick
     if args.json:
         print(json.dumps(result))
-    return 0
+    failed = [f'{name}: {part["artefact_error"]}' for name, part in parts.items()
+              if part.get('artefact_error')]
+    for line in failed:
+        sys.stderr.write(f'bench: error: could not write the output of {line}\n')
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':
