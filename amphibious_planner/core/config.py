@@ -60,8 +60,8 @@ def compute_problems(cfg: PlannerConfig) -> Optional[str]:
     Tell whether a configuration fits the compute budget of its control period.
 
     Each value may lie inside its declared range while the set as a whole cannot run in real
-    time (200 x 200 candidates: 1.2 million rollout steps, a cycle of a second); such a set is refused
-    with the figures.  None when it fits.
+    time (200 x 200 candidates: 1.2 million rollout steps, a cycle of about a second); such
+    a set is refused with the figures.  None when it fits.
     """
     d = cfg.dwa
     steps = max(1, int(round(d.horizon_s / d.rollout_dt)))
