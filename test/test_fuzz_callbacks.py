@@ -12,6 +12,7 @@ the active limits.  The commands are captured by wrapping the planner's real pub
 import math
 import os
 
+from amphibious_planner.core.medium_detector import PRESSURE_RANGE_PA
 from amphibious_planner.core.parameters import LIMIT_DEFAULTS, LIMIT_FIELDS
 from amphibious_planner.nodes.conversions import (MAX_COORD, points_to_cloud, sec_to_stamp,
                                                   state_to_odom)
@@ -302,7 +303,8 @@ def test_pressure_callback(nodes, p, var, frame, stamp):
     msg.header.frame_id = frame
     msg.header.stamp = stamp
     det._on_pressure(msg)
-    ok = math.isfinite(p) and p >= 0.0
+    lo, hi = PRESSURE_RANGE_PA
+    ok = math.isfinite(p) and lo <= p <= hi             # a pressure on Earth, or rejected
     assert det.rejected - before == (0 if ok else 1)
     assert det._detector.medium in ('land', 'water', 'unknown')
     d = det._detector.depth
