@@ -145,7 +145,8 @@ def test_planner_and_dynamics_server_restarts(loop):
         procs.tail('planner')
     ros.spin_for(3.0)
     assert set(rec.statuses[n_status:]) <= {'no_goal', 'no_dynamic_limits', 'medium_unknown',
-                                            'no_odometry', 'obstacles_stale', 'tracking',
+                                            'no_clock', 'no_odometry', 'obstacles_stale',
+                                            'tracking',
                                             'escaping_local_minimum', 'goal_reached'}, \
         rec.statuses[n_status:]
     assert rec.truth['collisions'] == '0'

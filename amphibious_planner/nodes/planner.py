@@ -268,6 +268,7 @@ class Planner(Node):
         # (a stopped simulator) cannot silence it; it also judges every input's age.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._clock_seen: Optional[int] = None
+        self._clock_started = False         # the node clock has been seen to advance
         self._clock_moved = time.monotonic()
         self._last_publish = -math.inf      # steady time of the last cmd_vel
         self.create_timer(self._period, self._on_safety, clock=steady)
@@ -543,6 +544,7 @@ class Planner(Node):
         """Note when the ROS clock last moved (steady time)."""
         ros = self.get_clock().now().nanoseconds
         if ros != self._clock_seen:
+            self._clock_started |= self._clock_seen is not None     # it moved: it runs
             self._clock_seen, self._clock_moved = ros, steady
 
     def _steady_reason(self, steady: float) -> Optional[str]:
@@ -550,7 +552,8 @@ class Planner(Node):
         odom_timeout = self.get_parameter('odom_timeout').value
         if self.get_parameter('use_sim_time').value and \
                 steady - self._clock_moved > odom_timeout:
-            return 'clock_stalled'
+            # stopped, or (at start-up, before the first /clock message) not yet running
+            return 'clock_stalled' if self._clock_started else 'no_clock'
         if self._odom.steady is not None and steady - self._odom.steady > odom_timeout:
             return 'odometry_stale'
         if self.get_parameter('expect_obstacles').value:
