@@ -145,10 +145,10 @@ def test_planner_and_dynamics_server_restarts(loop):
         procs.tail('planner')
     ros.spin_for(3.0)
     # (a planner starting up may stall its own executor past odom_timeout of wall time:
-    # odometry_stale then, a safe stop)
+    # odometry_stale or clock_stalled then, safe stops judged on the steady clock)
     assert set(rec.statuses[n_status:]) <= {'no_goal', 'no_dynamic_limits', 'medium_unknown',
                                             'no_clock', 'no_odometry', 'odometry_stale',
-                                            'obstacles_stale', 'tracking',
+                                            'clock_stalled', 'obstacles_stale', 'tracking',
                                             'escaping_local_minimum', 'goal_reached'}, \
         rec.statuses[n_status:]
     assert rec.truth['collisions'] == '0'
