@@ -185,7 +185,7 @@ def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
     neighbourhood does not span a surface (fewer than five returns, or all in a line: a
     lone row of beams far out on the bottom) the normal is unknown and a return counts as
     up-facing when it lies below the sensor.  Sums of moments per cube make this linear in
-    the returns: a 2 048-beam ping costs well under a millisecond.
+    the returns: about 5 ms for a ping of 1 600 returns on the 2-core bench machine.
     """
     pts = np.asarray(points, float).reshape(-1, 3)
     below = pts[:, 2] < sensor[2]

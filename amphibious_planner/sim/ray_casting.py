@@ -145,25 +145,26 @@ def _azimuth_pairs(d: np.ndarray, candidates: np.ndarray, rel: np.ndarray,
     horiz = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
     upright = horiz <= _VERTICAL * _VERTICAL
     inside = dist_xy[g] <= radius[g] * (1.0 + 1e-12)
+    azimuth = np.arctan2(d[:, 1], d[:, 0])
     geoms, rays = [], []
     if upright.any() or inside.any():
         # rare: a ray straight up or down meets any disc; a disc around the origin any ray
         rest = np.flatnonzero(~upright)
         every = np.flatnonzero(upright)
-        for gi in g:
-            if inside[gi == g][0]:
+        for gi, around in zip(g, inside):
+            if around:
                 geoms.append(np.full(len(rest), gi))
                 rays.append(rest)
             geoms.append(np.full(len(every), gi))
             rays.append(every)
         g = g[~inside]
-        order = rest[np.argsort(np.arctan2(d[rest, 1], d[rest, 0]), kind='stable')]
+        order = rest[np.argsort(azimuth[rest], kind='stable')]
     else:
-        order = np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind='stable')
+        order = np.argsort(azimuth, kind='stable')
     n = len(order)
     if len(g) and n:
-        phi = np.arctan2(d[order, 1], d[order, 0])
-        wrapped = np.concatenate([phi, phi + 2.0 * np.pi])     # one turn and a half
+        phi = azimuth[order]
+        wrapped = np.concatenate([phi, phi + 2.0 * np.pi])     # two turns: no seam at +-pi
         centre = np.arctan2(rel[g, 1], rel[g, 0])
         half = np.arcsin(np.minimum(radius[g] / dist_xy[g], 1.0)) + 1e-9
         lo = centre - half

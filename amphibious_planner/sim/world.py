@@ -345,7 +345,7 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
                    '(spheres, cylinders and points together; each is a MuJoCo geom and a '
                    'column of the exact ground-truth distances)')
     too_many(len(obstacles), 'obstacles')
-    point_count = 0
+    point_count = point_entries = 0
     for i, ob in enumerate(obstacles):
         key = f'obstacles[{i}]'
         if not isinstance(ob, dict) or 'type' not in ob:
@@ -369,7 +369,8 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
             if not isinstance(pts, list) or not pts:
                 r.fail(f'{key}.points', 'expected a non-empty list of [x, y, z]')
             point_count += len(pts)
-            too_many(len(obstacles) - 1 + point_count, f'{key}.points')
+            point_entries += 1
+            too_many(len(obstacles) - point_entries + point_count, f'{key}.points')
             arr = np.array([r.vector(p, f'{key}.points[{j}]') for j, p in enumerate(pts)])
             groups.append(np.full(len(arr), len(points), dtype=int))
             points.append(arr)

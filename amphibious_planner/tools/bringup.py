@@ -234,7 +234,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                              'runs the nodes on its clock)')
         world = None if args.no_sim else load_world_arg(args.world)
         check_output_file('--plot', args.plot)
-        definitions = None
+        record_topics = definitions = None
         if args.record:
             check_output_file('--record', args.record, ('.mcap',))
             try:
@@ -244,7 +244,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                     from None
             from .recording import RecordingError, run_topics, topic_definitions
             try:
-                definitions = topic_definitions(run_topics(world is not None))
+                record_topics = run_topics(world is not None)
+                definitions = topic_definitions(record_topics)
             except RecordingError as e:
                 raise UsageError(f'--record: {e}') from None
         if args.timeout is not None and not args.timeout > 0:
@@ -297,9 +298,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     died = None
     try:
         if args.record:
-            from .recording import Recorder, run_topics
-            recorder = Recorder(monitor, args.record, run_topics(world is not None),
-                                definitions)
+            from .recording import Recorder
+            recorder = Recorder(monitor, args.record, record_topics, definitions)
 
         def start(names):
             return start_nodes(world_path(args.world), args.namespace, args.real_time_factor,
