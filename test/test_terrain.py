@@ -140,6 +140,41 @@ def test_floor_map_remembers_then_forgets_and_rollouts_follow_the_floor():
     assert len(fm) == 0
 
 
+def _dense_lies_on(fm, points, centre, half_side):
+    """Test points against a dense patch of the map: the reference for FloorMap.lies_on."""
+    grid = fm.local(centre, half_side)
+    out = np.zeros(len(points), dtype=bool)
+    if grid is None:
+        return out
+    h = np.where(np.isfinite(grid.heights), grid.heights, np.nan)
+    n, m = h.shape
+    i = np.floor(points[:, 0] / grid.cell).astype(np.int64) - grid.i0
+    j = np.floor(points[:, 1] / grid.cell).astype(np.int64) - grid.j0
+    inside = (i >= 0) & (i < n) & (j >= 0) & (j < m)
+    out[inside] = terrain._on_neighbour_floor(h, i[inside] * m + j[inside],
+                                              points[inside, 2], grid.cell, TP)
+    return out
+
+
+def test_the_floor_maps_sparse_test_answers_as_a_dense_patch_does():
+    rng = np.random.default_rng(5)
+    bottom, _, _ = bottom_with_obstacles(rng)
+    _, keys, heights = floor_points(bottom, TP)
+    fm = FloorMap()
+    fm.update(keys, heights, 0.0, TP.floor_cell, 5.0)
+    # points on, above and below the floor, around and beyond the patch's edge
+    pts = bottom[rng.choice(len(bottom), 600)] + rng.normal(0.0, [0.6, 0.6, 0.15], (600, 3))
+    hits = 0
+    for centre, half in (((3.0, 0.0, -2.9), 3.0), ((1.0, 1.0, -2.9), 1.2),
+                         ((40.0, 0.0, -2.9), 2.0)):
+        centre = np.array(centre)
+        sparse = fm.lies_on(pts, centre, half, TP)
+        np.testing.assert_array_equal(sparse, _dense_lies_on(fm, pts, centre, half))
+        hits += int(sparse.sum())
+    assert 0 < hits < 2 * len(pts)
+    assert not FloorMap().lies_on(pts, np.zeros(3), 3.0, TP).any()
+
+
 def test_a_wall_that_left_the_field_of_view_still_stops_the_robot(params):
     limits = medium_limits(params['dynamics'])['land']
     # the goal lies behind the wall's end: rounding it, rollouts toward the goal cut the

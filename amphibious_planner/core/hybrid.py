@@ -232,9 +232,7 @@ class HybridPlanner:
             if len(rest):
                 # what the floor other pings saw explains (the waterline, an edge)
                 span = float(np.abs(rest[:, :2] - sensor[None, :2]).max()) + tp.floor_cell
-                grid = self.floor.local(sensor, span)
-                if grid is not None:
-                    rest = np.compress(~grid.lies_on(rest, tp), rest, axis=0)
+                rest = np.compress(~self.floor.lies_on(rest, sensor, span, tp), rest, axis=0)
             return rest
         return pts
 
@@ -320,9 +318,9 @@ class HybridPlanner:
         pts = mem.points[near][unseen]
         if planar:
             return np.hstack([pts, np.full((len(pts), 1), centre[2])])
-        grid = self.floor.local(centre, radius) if len(pts) else None
-        if grid is not None:
-            pts = np.compress(~grid.lies_on(pts, self.config.terrain), pts, axis=0)
+        if len(pts):
+            pts = np.compress(~self.floor.lies_on(pts, centre, radius, self.config.terrain),
+                              pts, axis=0)
         return pts
 
     def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
@@ -563,9 +561,9 @@ class HybridPlanner:
             return pts
         pts = np.compress(np.abs(pts[:, 2] - q[2]) <= g.water_slice, pts, axis=0)
         # what the floor seen since (from other sides, closer) shows to be the bottom
-        grid = self.floor.local(q, 2.0 * reach) if len(pts) else None
-        if grid is not None:
-            pts = np.compress(~grid.lies_on(pts, cfg.terrain), pts, axis=0)
+        if len(pts):
+            pts = np.compress(~self.floor.lies_on(pts, q, 2.0 * reach, cfg.terrain), pts,
+                              axis=0)
         return pts[:, :2]
 
     def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,

@@ -35,6 +35,8 @@ from scipy.ndimage import label
 from scipy.sparse import csr_matrix
 
 _EIGHT = np.ones((3, 3), dtype=bool)
+#: (di, dj) of a column and its eight neighbours, the column itself fifth.
+_NINE = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)], dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -250,16 +252,18 @@ def _least_spread(xx, xy, xz, yy, yz, zz):
     small = q + 2.0 * p * np.cos(phi + 2.0 * math.pi / 3.0)
     mid = 3.0 * q - big - small
     vals = np.stack([small, mid, big], axis=1)
-    # the least eigenvector is normal to the rows of (A - small I): the longest cross product
-    r0 = np.stack([xx - small, xy, xz], axis=1)
-    r1 = np.stack([xy, yy - small, yz], axis=1)
-    r2 = np.stack([xz, yz, zz - small], axis=1)
-    crosses = np.stack([np.cross(r0, r1), np.cross(r0, r2), np.cross(r1, r2)], axis=1)
-    norms = np.linalg.norm(crosses, axis=2)
-    best = np.argmax(norms, axis=1)
-    rows = np.arange(len(best))
-    length = norms[rows, best]
-    vec = crosses[rows, best] / np.where(length > 0.0, length, 1.0)[:, None]
+    # the least eigenvector is normal to the rows of (A - small I): the longest cross
+    # product of r0 = (a0, xy, xz), r1 = (xy, a1, yz), r2 = (xz, yz, a2), (3 pairs, 3, M)
+    a0, a1, a2 = xx - small, yy - small, zz - small
+    crosses = np.stack([xy * yz - xz * a1, xz * xy - a0 * yz, a0 * a1 - xy * xy,
+                        xy * a2 - xz * yz, xz * xz - a0 * a2, a0 * yz - xy * xz,
+                        a1 * a2 - yz * yz, yz * xz - xy * a2, xy * yz - a1 * xz]
+                       ).reshape(3, 3, -1)
+    norms = np.sqrt((crosses * crosses).sum(axis=1))
+    best = np.argmax(norms, axis=0)
+    cols = np.arange(len(best))
+    length = norms[best, cols]
+    vec = crosses[best, :, cols] / np.where(length > 0.0, length, 1.0)[:, None]
     vec[length == 0.0] = (0.0, 0.0, 1.0)
     return vals, vec
 
@@ -276,18 +280,18 @@ def _on_neighbour_floor(floor: np.ndarray, flat: np.ndarray, z: np.ndarray, cell
     slope the column up-hill is higher).
     """
     n, m = floor.shape
-    step = params.floor_max_slope * cell * math.sqrt(2.0) + params.floor_noise
     pad = np.pad(floor, 1, constant_values=np.nan)
+    nine = np.stack([pad[di:di + n, dj:dj + m] for di, dj in _NINE + 1])
+    low = np.fmin.reduce(nine, axis=0).ravel()
+    high = np.fmax.reduce(nine, axis=0).ravel()
+    return _on_floor(floor.ravel()[flat], low[flat], high[flat], z, cell, params)
+
+
+def _on_floor(own: np.ndarray, lo: np.ndarray, hi: np.ndarray, z: np.ndarray, cell: float,
+              params: TerrainParams) -> np.ndarray:
+    """:func:`_on_neighbour_floor` given each point's own, lowest and highest floor near."""
+    step = params.floor_max_slope * cell * math.sqrt(2.0) + params.floor_noise
     with np.errstate(invalid='ignore'):
-        low = np.full((n, m), np.inf)
-        high = np.full((n, m), -np.inf)
-        for di in (0, 1, 2):
-            for dj in (0, 1, 2):
-                nb = pad[di:di + n, dj:dj + m]
-                low = np.where(nb < low, nb, low)
-                high = np.where(nb > high, nb, high)
-        own = floor.ravel()[flat]
-        lo, hi = low.ravel()[flat], high.ravel()[flat]
         mine = np.isfinite(own) & (z >= own - step) & (z <= own + params.floor_band)
         near = np.isfinite(lo) & (z >= lo - step) & (z <= hi + params.floor_band + step)
     return np.where(np.isfinite(own), mine, near)
@@ -339,6 +343,40 @@ class FloorMap:
             self.keys, self.heights, self.stamps = \
                 self.keys[keep], self.heights[keep], self.stamps[keep]
 
+    def lies_on(self, points: np.ndarray, centre: np.ndarray, half_side: float,
+                params: TerrainParams) -> np.ndarray:
+        """
+        Tell which points lie on the floor seen around ``centre``: (N,) bool.
+
+        The answer of ``local(centre, half_side).lies_on(points, params)`` (False where
+        nothing is known), read from the sorted keys at each point's column and its eight
+        neighbours instead of from a dense patch.  So returns a ping alone could not place
+        (the waterline, where a shore meets the surface, seen from one side) are placed by
+        what other pings saw.
+        """
+        pts = np.asarray(points, float).reshape(-1, 3)
+        out = np.zeros(len(pts), dtype=bool)
+        if not len(self.keys) or not len(pts):
+            return out
+        c = self.cell
+        w = int(math.ceil(half_side / c)) + 1
+        ci, cj = int(math.floor(centre[0] / c)), int(math.floor(centre[1] / c))
+        i = np.floor(pts[:, 0] / c).astype(np.int64)
+        j = np.floor(pts[:, 1] / c).astype(np.int64)
+        inside = (np.abs(i - ci) <= w) & (np.abs(j - cj) <= w)
+        if not inside.any():
+            return out
+        # the nine columns around each point, (9, K); NaN unknown or off the patch
+        ni = i[inside][None, :] + _NINE[:, :1]
+        nj = j[inside][None, :] + _NINE[:, 1:]
+        keys = _keys(ni, nj)
+        at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+        known = (self.keys[at] == keys) & (np.abs(ni - ci) <= w) & (np.abs(nj - cj) <= w)
+        nine = np.where(known, self.heights[at], np.nan)
+        out[inside] = _on_floor(nine[4], np.fmin.reduce(nine, axis=0),
+                                np.fmax.reduce(nine, axis=0), pts[inside, 2], c, params)
+        return out
+
     def local(self, centre: np.ndarray, half_side: float) -> Optional['FloorGrid']:
         """Return the floor around ``centre`` as a dense grid (None where nothing is known)."""
         if not len(self.keys):
@@ -374,22 +412,4 @@ class FloorGrid:
         inside = (i >= 0) & (i < n) & (j >= 0) & (j < m)
         out = np.full(np.shape(x), -np.inf)
         out[inside] = self.heights[i[inside], j[inside]]
-        return out
-
-    def lies_on(self, points: np.ndarray, params: TerrainParams) -> np.ndarray:
-        """
-        Tell which points lie on the known floor (:func:`_on_neighbour_floor`): (N,) bool.
-
-        So returns a ping alone could not place (the waterline, where a shore meets the
-        surface, seen from one side) are placed by what other pings saw.
-        """
-        h = np.where(np.isfinite(self.heights), self.heights, np.nan)
-        n, m = h.shape
-        pts = np.asarray(points, float).reshape(-1, 3)
-        i = np.floor(pts[:, 0] / self.cell).astype(np.int64) - self.i0
-        j = np.floor(pts[:, 1] / self.cell).astype(np.int64) - self.j0
-        inside = (i >= 0) & (i < n) & (j >= 0) & (j < m)
-        out = np.zeros(len(pts), dtype=bool)
-        out[inside] = _on_neighbour_floor(h, i[inside] * m + j[inside], pts[inside, 2],
-                                          self.cell, params)
         return out
