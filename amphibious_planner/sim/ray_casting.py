@@ -13,7 +13,7 @@ BARN world has over 200 posts, so a 720-beam sweep costs 3 ms there.  Here a rou
 sphere or an upright cylinder) is tested only against the rays whose azimuth passes its
 disc, seen from above (within ``asin(r / d)`` of the direction to its centre, found in the
 sorted beam azimuths by binary search), which leaves a few beams per post.  The few boxes
-and planes are tested against every ray.
+within reach and the planes are tested against every ray.
 """
 
 from typing import Optional
@@ -24,6 +24,10 @@ import numpy as np
 PLANE, SPHERE, CYLINDER, BOX = 0, 2, 5, 6
 #: Below this, a ray has no horizontal direction (it is tested against every round geom).
 _VERTICAL = 1e-9
+#: A box wholly this far beyond the cutoff is not tested, m.  ``mj_multiRay`` culls by
+#: bounding spheres and so may return ranges a little beyond the cutoff, which a noisy
+#: sensor can read as within its range; nothing this far beyond can be read so.
+CULL_SLACK = 1.0
 
 
 class StaticScene:
@@ -108,7 +112,11 @@ class StaticScene:
         half = self._flat_half
         lp = np.einsum('bi,bij->bj', o - self._flat_xyz, rot)    # origin in each geom frame
         plane = self._flat_is_plane
-        near = plane | (np.linalg.norm(lp, axis=1) - np.linalg.norm(half, axis=1) <= cutoff)
+        # a box is skipped when its nearest point lies CULL_SLACK beyond the cutoff (the
+        # terrain's boxes span hundreds of metres: a bounding sphere would keep them all)
+        outside = np.maximum(np.abs(lp) - half, 0.0)
+        near = plane | (np.einsum('ij,ij->i', outside, outside) <=
+                        (cutoff + CULL_SLACK) ** 2)
         # from outside, a ray enters a box only through a face the origin lies beyond (one
         # per axis), and a plane only through its front: one row per such face
         beyond = (np.abs(lp) > half) & (near & ~plane)[:, None]
