@@ -104,9 +104,10 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     assert len(bad.stderr.strip().splitlines()) == 1
 
 
-def test_bench_plant_quick_json_shape():
+def test_bench_plant_quick_json_shape_and_files(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'plant',
-                          '--quick', '--json'], capture_output=True, text=True, timeout=300)
+                          '--quick', '--json', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     assert len(doc['plant']) >= 4
@@ -118,6 +119,9 @@ def test_bench_plant_quick_json_shape():
         assert r['points_median'] > 0 and 0 < r['median_ms'] <= r['p99_ms']
     assert set(doc['figures']) == {'slowest_real_time_factor', 'lidar_step_median_ms',
                                    'sonar_step_median_ms'}
+    for key in ('plant', 'sensor_step'):
+        with open(tmp_path / f'{key}.csv') as f:
+            assert [r['world'] for r in csv.DictReader(f)] == [r['world'] for r in doc[key]]
 
 
 def test_bench_loop_json_shape_files_and_no_stray_processes(tmp_path):

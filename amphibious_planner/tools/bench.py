@@ -264,15 +264,20 @@ def figures(rows: List[Dict]) -> Dict:
     return out
 
 
+def _write_csv(rows: List[Dict], path: str) -> str:
+    """Write rows of one table (the keys of the first are the columns); return the path."""
+    with open(path, 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
 def write_outputs(result: Dict, out: str) -> List[str]:
     """CSV and PNG of the step suite; returns the files written."""
     os.makedirs(out, exist_ok=True)
     rows = result['step']
-    csv_path = os.path.join(out, 'step.csv')
-    with open(csv_path, 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
+    csv_path = _write_csv(rows, os.path.join(out, 'step.csv'))
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -348,12 +353,7 @@ def quality(args) -> Dict:
     files, artefact_error = [], None
     try:                # an hour of runs is not lost to a full disk: the JSON still comes
         os.makedirs(args.out, exist_ok=True)
-        csv_path = os.path.join(args.out, 'quality_runs.csv')
-        with open(csv_path, 'w', newline='') as f:
-            w = csv.DictWriter(f, fieldnames=list(runs[0].keys()))
-            w.writeheader()
-            w.writerows(runs)
-        files.append(csv_path)
+        files.append(_write_csv(runs, os.path.join(args.out, 'quality_runs.csv')))
         files += plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4,
                               barn_data=barn_data)
     except Exception as e:  # noqa: B902 - disk full, a plotting fault: keep the results
@@ -399,13 +399,9 @@ def loop(args) -> Dict:
                       lambda i, n, label: _progress(i, n, label, False), args.cycles)
     os.makedirs(args.out, exist_ok=True)
     rows = result['loop']
-    csv_path = os.path.join(args.out, 'loop.csv')
-    flat = [{k: (v if not isinstance(v, dict) else json.dumps(v)) for k, v in r.items()}
-            for r in rows]
-    with open(csv_path, 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=list(flat[0].keys()))
-        w.writeheader()
-        w.writerows(flat)
+    csv_path = _write_csv([{k: (v if not isinstance(v, dict) else json.dumps(v))
+                            for k, v in r.items()} for r in rows],
+                          os.path.join(args.out, 'loop.csv'))
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -481,7 +477,8 @@ def _run_suite(suite: str, args) -> Dict:
         from .bench_plant import run_plant
         result = run_plant(args.quick, lambda i, n, label: _progress(i, n, label, False),
                            _barn_data(args))
-        result['files'] = []
+        result['files'] = [_write_csv(result[key], os.path.join(args.out, f'{key}.csv'))
+                           for key in ('plant', 'sensor_step')]
         printer = _print_plant
     else:
         result = run_step(args.quick, args.reps, False)   # progress goes to stderr
