@@ -72,6 +72,8 @@
       exact_clearance: false
       # The window also checks the obstacle cells the wavefront remembers (guide.memory_s) that the current data do not show: what went out of the sensor's field of view or behind another obstacle still counts.
       remember_obstacles: true
+      # The dynamic window also spans what the last command reaches in one period, not only what the measured velocity does: a robot whose low-level controller lags its setpoint (fins that stick at a slow turn on the ground) is not held at the slow rates it measures; false = the window around the measured velocity alone (the paper).
+      window_from_command: true
       # Under water the current is estimated from the sway odometry reports (a fish cannot swim sideways) over about this long, and every rollout is carried along by it; 0 turns the estimate off, s. [0 .. 600]
       drift_time_constant: 10.0
       # Largest current the estimate may report, m/s (bounds what bad odometry can do). [0 .. 5]

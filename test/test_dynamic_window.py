@@ -222,3 +222,43 @@ def test_empty_window_on_shrunk_limits_collapses_to_limit():
     win = dynamic_window(state, lim, DT, True)
     assert win.v == (lim.max_speed, lim.max_speed)
     assert win.w == (lim.max_yaw_rate, lim.max_yaw_rate)
+
+
+def _turn_with_stiction(params, steps=300):
+    """Turn a robot on the spot toward a target behind it; its fins stick below 0.05 rad/s."""
+    lim = DynamicLimits.for_medium('land')
+    obs = ObstacleSet(np.array([[9.0, 9.0, 0.0]]), 0.05, 0.15)
+    target = np.array([-0.6, 0.05, 0.0])               # behind, close: turn in place
+    yaw, w, command = 0.0, 0.0, None
+    for _ in range(steps):
+        res = plan_window(RobotState(np.zeros(3), yaw, 0.0, w), lim, obs, target, params,
+                          DT, 0.3, True, last_command=command)
+        command = res.command
+        w = float(command[1]) if abs(command[1]) >= 0.05 else 0.0   # static friction
+        yaw += w * DT
+    return abs((np.arctan2(0.05, -0.6) - yaw + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def test_a_window_from_the_last_command_turns_a_robot_whose_fins_stick():
+    # A window around the measured rate alone asks for 0.008 rad/s again and again: a
+    # turn the sticking fins never make.  Spanning the last command too, the setpoint
+    # ramps past the stiction and the robot faces the target.
+    assert _turn_with_stiction(DwaParams(window_from_command=True)) < 0.3
+    assert _turn_with_stiction(DwaParams(window_from_command=False)) > 2.5
+
+
+@given(state_st(), limits_st, st.booleans(), st.floats(-0.5, 0.5), st.floats(-1.0, 1.0))
+@settings(max_examples=300, deadline=None)
+def test_a_window_with_the_last_command_spans_both_and_stays_in_the_limits(
+        state, limits, planar, cv, cw):
+    command = np.array([cv, cw, 0.5 * cv])
+    win = dynamic_window(state, limits, DT, planar, command)
+    own = dynamic_window(state, limits, DT, planar)
+    for a, b in ((win.v, own.v), (win.w, own.w), (win.vz, own.vz)):
+        assert a[0] <= b[0] + 1e-12 and a[1] >= b[1] - 1e-12
+    assert limits.min_speed - 1e-9 <= win.v[0] <= win.v[1] <= limits.max_speed + 1e-9
+    assert -limits.max_yaw_rate - 1e-9 <= win.w[0] <= win.w[1] <= limits.max_yaw_rate + 1e-9
+    heave = 0.0 if planar else limits.max_heave_speed
+    assert -heave - 1e-9 <= win.vz[0] <= win.vz[1] <= heave + 1e-9
+    if limits.min_speed <= cv <= limits.max_speed:
+        assert win.v[0] <= cv + 1e-12 <= win.v[1] + 2e-12

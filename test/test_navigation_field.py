@@ -197,10 +197,10 @@ def test_under_water_the_wavefront_sees_the_slice_at_the_robots_depth(params):
 @pytest.mark.parametrize('slice_m,reaches', [(0.4, True), (0.0, False)])
 def test_under_water_guidance_leaves_the_minimum_the_3d_force_circles_in(
         params, slice_m, reaches):
-    # shore_crossing_19: past the shore, two spheres at the fish's depth leave a gap the
-    # repulsion closes; the bare 3-D force (water_slice 0, the paper's planner) circles in
-    # front of it until the run is stuck, the wavefront in the depth slice goes through.
-    world = generate('shore_crossing', 19)
+    # underwater_forest_3: among spheres at the fish's depth the bare 3-D force
+    # (water_slice 0, the paper's planner) is held in a local minimum until the run is
+    # stuck; the wavefront in the depth slice finds the way through.
+    world = generate('underwater_forest', 3)
     planner = dict(params['planner'])
     planner['guide.water_slice'] = slice_m
     res = simulate(world, 'hybrid', planner, params['dynamics'], params['detector'],
@@ -254,3 +254,20 @@ def test_periodic_replan_waits_for_finish_cycle_and_decides_the_same(params):
         pos = pos + v * 0.1 * np.array([np.cos(yaw), np.sin(yaw), 0.0])
     assert periodic >= 40                             # every 5th cycle, put off
     assert inside['replans'] < periodic / 2           # only the urgent ones in the cycle
+
+
+def test_in_the_open_the_carrot_looks_ahead_not_at_the_next_cell():
+    # 0.9 m from everything, the robot off the lattice: the straight lines to the path's
+    # far points pass a few cm "closer" than the path on the distance transform's grid,
+    # within its error; the aim must still be a lookahead ahead, not the next cell beside
+    # the robot (which it would turn on the spot to face)
+    posts = np.vstack([sample_cylinder(np.array(c), 0.3, 0.0, 0.0, 0.05)[:, :2]
+                       for c in ((3.62, 0.61), (6.7, -2.57), (3.0, 1.46), (0.42, -0.67))])
+    start, goal = np.array([2.063, 0.226]), np.array([5.176, -0.21])
+    path = NavigationField().path(posts, start, goal, R, 1.0, P)
+    assert path is not None and path.clearance_at(start[None])[0] > 0.9
+    a = carrot(path, goal, 1.0)
+    assert np.linalg.norm(a - start) == pytest.approx(1.0, abs=1e-6)
+    # the line to it keeps to the clearance of the path within the grid's error
+    line = start + np.linspace(0.0, 1.0, 50)[:, None] * (a - start)
+    assert path.clearance_at(line).min() > 0.5

@@ -52,6 +52,7 @@ class DwaParams:
     safety_margin: float = 0.05
     exact_clearance: bool = False
     remember_obstacles: bool = True
+    window_from_command: bool = True
     drift_time_constant: float = 10.0
     drift_max_speed: float = 0.3
 
@@ -124,23 +125,36 @@ def _interval(current: float, lo_lim: float, hi_lim: float, dec: float, acc: flo
 
 
 def dynamic_window(state: RobotState, limits: DynamicLimits, dt: float,
-                   planar: bool) -> Window:
+                   planar: bool, command: Optional[np.ndarray] = None) -> Window:
     """
     V_m ∩ V_a (eqs. 20-21) for one control period ``dt``.
 
     Surge decelerates at ``max_decel`` and accelerates at ``max_accel``; yaw rate and
     heave change at most by their acceleration times ``dt`` either way.  On land
     (``planar``) the heave interval is [0, 0].
+
+    :param command: the last command sent, (3,), or None.  Given, each interval spans
+        what both the measured velocity and that command reach in ``dt``: a robot whose
+        low-level controller lags its setpoint (a fin that sticks at a slow turn on the
+        ground) is not held at the slow rates it measures, which a window around the
+        measurement alone would ask for again and again.
     """
-    v = _interval(state.v, limits.min_speed, limits.max_speed, limits.max_decel,
-                  limits.max_accel, dt)
-    w = _interval(state.w, -limits.max_yaw_rate, limits.max_yaw_rate, limits.max_yaw_accel,
-                  limits.max_yaw_accel, dt)
+    def axis(current, lo, hi, dec, acc, k):
+        iv = _interval(current, lo, hi, dec, acc, dt)
+        if command is None:
+            return iv
+        other = _interval(float(command[k]), lo, hi, dec, acc, dt)
+        return (min(iv[0], other[0]), max(iv[1], other[1]))
+
+    v = axis(state.v, limits.min_speed, limits.max_speed, limits.max_decel,
+             limits.max_accel, 0)
+    w = axis(state.w, -limits.max_yaw_rate, limits.max_yaw_rate, limits.max_yaw_accel,
+             limits.max_yaw_accel, 1)
     if planar or limits.max_heave_speed <= 0.0:
         vz = (0.0, 0.0)
     else:
-        vz = _interval(state.vz, -limits.max_heave_speed, limits.max_heave_speed,
-                       limits.max_heave_accel, limits.max_heave_accel, dt)
+        vz = axis(state.vz, -limits.max_heave_speed, limits.max_heave_speed,
+                  limits.max_heave_accel, limits.max_heave_accel, 2)
     return Window(v, w, vz)
 
 
@@ -396,7 +410,8 @@ def normalise(term: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
                 target: np.ndarray, params: DwaParams, dt: float, radius: float,
                 planar: bool, arrive_radius: float = 0.0, floor=None,
-                floor_offset: float = 0.0, drift: Optional[np.ndarray] = None) -> WindowResult:
+                floor_offset: float = 0.0, drift: Optional[np.ndarray] = None,
+                last_command: Optional[np.ndarray] = None) -> WindowResult:
     """
     Choose the command for one control period.
 
@@ -413,8 +428,12 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     :param drift: under water, the estimated current (3,) m/s (:mod:`drift`) or None:
         every rollout is carried along by it, and the heading term scores the motion
         over the ground.
+    :param last_command: the command of the cycle before, or None: with
+        ``dwa.window_from_command`` the window also spans what it reaches
+        (:func:`dynamic_window`).
     """
-    window = dynamic_window(state, limits, dt, planar)
+    window = dynamic_window(state, limits, dt, planar,
+                            last_command if params.window_from_command else None)
     axes = sample_axes(window, params, planar)
     commands = _grid(axes)
     positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)

@@ -31,7 +31,7 @@ who calls it.  A new target, a robot off the path or a counteraction still repla
 
 from dataclasses import dataclass, field, replace
 import math
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -138,6 +138,7 @@ class HybridPlanner:
         self._best_goal_dist = np.inf
         self._best_t: Optional[float] = None
         self._planned_t: Optional[float] = None     # clock time of the last planning cycle
+        self._last_command: Optional[Tuple[float, np.ndarray]] = None   # (t, command)
         self._paused = 0.0                          # clock time not spent planning, s
         self.vgm = VirtualGoalManager(config.apf)
         self._travelled = 0.0
@@ -388,6 +389,7 @@ class HybridPlanner:
         :param t: time, s (for the progress monitor).
         """
         result = self._cycle(state, cloud, medium, limits, t)
+        self._last_command = (t, result.command.copy())
         if medium == 'water':
             # whatever the cycle sent, the stop of an early return included
             self.drift.commanded(float(result.command[0]), limits)
@@ -479,7 +481,8 @@ class HybridPlanner:
         result = plan_window(state, limits, obstacles, heading_target, cfg.dwa,
                              cfg.control_period, cfg.robot_radius, planar,
                              arrive_radius=arrive, floor=floor,
-                             floor_offset=cfg.terrain.base_height, drift=drift)
+                             floor_offset=cfg.terrain.base_height, drift=drift,
+                             last_command=self._setpoint(t))
         command = clamp_command(result.command, limits, planar)
         if result.index < 0:
             status = BRAKING
@@ -488,6 +491,18 @@ class HybridPlanner:
                           forces=forces, window=result, obstacle_points=len(obstacles),
                           obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
                           escapes=self.vgm.escapes, guide_path=path)
+
+    def _setpoint(self, t: float) -> Optional[np.ndarray]:
+        """
+        Return the command of the cycle just before ``t``, or None.
+
+        Only of the cycle just before (within 1.5 control periods): after a gap (stale
+        data, a stop held by the node) the robot has come to rest meanwhile.
+        """
+        last = self._last_command
+        if last is None or not 0.0 < t - last[0] <= 1.5 * self.config.control_period:
+            return None
+        return last[1]
 
     def _give_up(self, q: np.ndarray, goal: np.ndarray, goal_dist: float, cloud: np.ndarray,
                  planar: bool, path: Optional[GuidePath], to_goal: bool, t: float) -> bool:

@@ -425,7 +425,15 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarr
         f = np.linspace(0.0, 1.0, m)[1:]
         lines = start + f[None, :, None] * (pts[ks] - start)[:, None, :]
         line_c = path.clearance_at(lines.reshape(-1, 2)).reshape(len(ks), m - 1).min(axis=1)
-        visible = np.flatnonzero(line_c >= path_c[ks] - 1e-9)
+        # away from the obstacles the grid's clearances are those of the distance
+        # transform, good to ``err``: a line that dips less than that below the path's is
+        # no closer to anything (in the open, 0.6 m from everything, a line 4 cm "closer"
+        # would otherwise leave only the next cell as the aim, and the robot would turn
+        # on the spot toward a point beside it)
+        err = 0.75 * math.sqrt(2.0) * path.resolution
+        path_k = path_c[ks]
+        visible = np.flatnonzero((line_c >= path_k - 1e-9) |
+                                 ((line_c >= path_k - err) & (line_c >= 2.0 * err)))
         if len(visible):
             j = visible[0]
             k = ks[j]

@@ -158,6 +158,12 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
               'The window also checks the obstacle cells the wavefront remembers '
               '(guide.memory_s) that the current data do not show: what went out of the '
               "sensor's field of view or behind another obstacle still counts.", 'bool'),
+    ParamSpec('dwa.window_from_command', True,
+              'The dynamic window also spans what the last command reaches in one period, '
+              'not only what the measured velocity does: a robot whose low-level '
+              'controller lags its setpoint (fins that stick at a slow turn on the ground) '
+              'is not held at the slow rates it measures; false = the window around the '
+              'measured velocity alone (the paper).', 'bool'),
     _f('dwa.drift_time_constant', 10.0, 0.0, 600.0,
        'Under water the current is estimated from the sway odometry reports (a fish '
        'cannot swim sideways) over about this long, and every rollout is carried along '
