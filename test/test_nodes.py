@@ -431,8 +431,14 @@ def test_scan_in_a_mounted_sensor_frame_is_placed_by_its_transform(ros, mount_ya
         goal.publish(g)
     assert ros.spin_until(lambda: plan._status == 'tracking' and len(cmds) > 20,
                           timeout=10.0, step=feed)
+    # the scan's points in odom: 0.7 m ahead of the robot, or 0.5 m behind it
+    ahead = float(plan._scan.value[:, 0].mean())
+    assert ahead == pytest.approx(0.7 if blocked else -0.5, abs=0.05)
+    # odometry says the robot does not move: toward the wall 0.4 m clear the window may
+    # creep (it reaches from the last command) but never drives on; away from it, it
+    # ramps to cruise speed
     surge = max(c.linear.x for c in cmds[-10:])
-    assert (surge == 0.0) is blocked, surge
+    assert (surge < 0.05) if blocked else (surge > 0.1), surge
     assert plan.rejected['scan'] == 0
     # a frame with no transform: rejected and counted, not used
     scan.header.frame_id = 'camera_link'
