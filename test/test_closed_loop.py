@@ -52,7 +52,10 @@ def test_demo_world_closed_loop(loop):
         assert any(within(cmd, c, medium) for c in candidates), (t, cmd, lim, medium)
         blend_cmds += 0.13 < lim['max_speed'] < 0.23
     assert blend_cmds > 0                                # some commands during the blend
-    after = [c for (t, c, _, _, s) in rec.cmds if s == 'goal_reached']
+    # status and cmd_vel are two topics: DDS does not order one against the other, so the
+    # last moving command may arrive just after the status that says the goal is reached
+    t_reached = min(t for (t, _, _, _, s) in rec.cmds if s == 'goal_reached')
+    after = [c for (t, c, _, _, s) in rec.cmds if s == 'goal_reached' and t > t_reached + 0.3]
     assert after and all(c.linear.x == 0.0 and c.angular.z == 0.0 and c.linear.z == 0.0
                          for c in after)
 
