@@ -348,9 +348,9 @@ class FloorMap:
         """
         Tell which points lie on the floor seen around ``centre``: (N,) bool.
 
-        The answer of ``local(centre, half_side).lies_on(points, params)`` (False where
-        nothing is known), read from the sorted keys at each point's column and its eight
-        neighbours instead of from a dense patch.  So returns a ping alone could not place
+        :func:`_on_neighbour_floor` on the patch ``local(centre, half_side)`` would give
+        (False where nothing is known), read from the sorted keys at each point's column
+        and its eight neighbours instead of from a dense patch.  So returns a ping alone could not place
         (the waterline, where a shore meets the surface, seen from one side) are placed by
         what other pings saw.
         """
@@ -359,8 +359,7 @@ class FloorMap:
         if not len(self.keys) or not len(pts):
             return out
         c = self.cell
-        w = int(math.ceil(half_side / c)) + 1
-        ci, cj = int(math.floor(centre[0] / c)), int(math.floor(centre[1] / c))
+        w, ci, cj = self._patch(centre, half_side)
         i = np.floor(pts[:, 0] / c).astype(np.int64)
         j = np.floor(pts[:, 1] / c).astype(np.int64)
         inside = (np.abs(i - ci) <= w) & (np.abs(j - cj) <= w)
@@ -377,13 +376,18 @@ class FloorMap:
                                 np.fmax.reduce(nine, axis=0), pts[inside, 2], c, params)
         return out
 
+    def _patch(self, centre: np.ndarray, half_side: float) -> Tuple[int, int, int]:
+        """Return (half width in cells, centre column i, j) of the patch around ``centre``."""
+        c = self.cell
+        return (int(math.ceil(half_side / c)) + 1, int(math.floor(centre[0] / c)),
+                int(math.floor(centre[1] / c)))
+
     def local(self, centre: np.ndarray, half_side: float) -> Optional['FloorGrid']:
         """Return the floor around ``centre`` as a dense grid (None where nothing is known)."""
         if not len(self.keys):
             return None
         c = self.cell
-        w = int(math.ceil(half_side / c)) + 1
-        ci, cj = int(math.floor(centre[0] / c)), int(math.floor(centre[1] / c))
+        w, ci, cj = self._patch(centre, half_side)
         i = self.keys >> 32
         j = (self.keys & 0xFFFFFFFF).astype(np.int64)
         j = np.where(j >= 2 ** 31, j - 2 ** 32, j)
