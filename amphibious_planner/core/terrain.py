@@ -350,9 +350,9 @@ class FloorMap:
 
         :func:`_on_neighbour_floor` on the patch ``local(centre, half_side)`` would give
         (False where nothing is known), read from the sorted keys at each point's column
-        and its eight neighbours instead of from a dense patch.  So returns a ping alone could not place
-        (the waterline, where a shore meets the surface, seen from one side) are placed by
-        what other pings saw.
+        and its eight neighbours instead of from a dense patch.  So returns a ping alone
+        could not place (the waterline, where a shore meets the surface, seen from one
+        side) are placed by what other pings saw.
         """
         pts = np.asarray(points, float).reshape(-1, 3)
         out = np.zeros(len(pts), dtype=bool)
