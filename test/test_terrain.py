@@ -4,7 +4,7 @@ import math
 
 from amphibious_planner.core import terrain
 from amphibious_planner.core.config import medium_limits, planner_config
-from amphibious_planner.core.dynamic_window import follow_floor, RobotState
+from amphibious_planner.core.dynamic_window import follow_floor, RobotState, rollout_axes
 from amphibious_planner.core.frames import (parse_sensor_transforms, quaternion_matrix,
                                             rpy_matrix)
 from amphibious_planner.core.hybrid import HybridPlanner
@@ -138,6 +138,22 @@ def test_floor_map_remembers_then_forgets_and_rollouts_follow_the_floor():
     assert np.all(far[0, :, 2] == -9.0)
     fm.update(np.zeros(0, dtype=np.int64), np.zeros(0), 10.0, TP.floor_cell, 5.0)
     assert len(fm) == 0
+
+
+def test_rollouts_sharing_a_track_follow_the_floor_as_when_read_one_by_one():
+    bottom, _, _ = bottom_with_obstacles(np.random.default_rng(2))
+    _, keys, heights = floor_points(bottom, TP)
+    fm = FloorMap()
+    fm.update(keys, heights, 0.0, TP.floor_cell, 5.0)
+    state = RobotState(np.array([2.0, 0.0, -2.6]), 0.3, 0.2, 0.0, -0.05)
+    axes = (np.linspace(0.0, 0.4, 4), np.linspace(-0.5, 0.5, 5), np.linspace(-0.2, 0.2, 3))
+    positions, _ = rollout_axes(state, axes, 3.0, 0.1)
+    one_by_one = positions.copy()
+    grid = fm.local(state.position, 3.0)
+    follow_floor(one_by_one, grid, TP.base_height)
+    follow_floor(positions, grid, TP.base_height, shared=len(axes[2]))
+    assert np.array_equal(positions, one_by_one)
+    assert (one_by_one[:, :, 2] != rollout_axes(state, axes, 3.0, 0.1)[0][:, :, 2]).any()
 
 
 def _dense_lies_on(fm, points, centre, half_side):

@@ -271,7 +271,7 @@ def rollout_axes(state: RobotState, axes: tuple, horizon_s: float, dt: float,
     return (buf.reshape(3, -1, steps).transpose(1, 2, 0), yaws.reshape(-1, steps))
 
 
-def follow_floor(positions: np.ndarray, floor, offset: float) -> None:
+def follow_floor(positions: np.ndarray, floor, offset: float, shared: int = 1) -> None:
     """
     Lift rollouts that would go below the bottom onto it, in place; (K, T, 3) metres.
 
@@ -280,9 +280,17 @@ def follow_floor(positions: np.ndarray, floor, offset: float) -> None:
     the floor there plus ``offset`` (z'_t = max(z'_{t-1} + dz_t, F_t + offset)), which is
     z_t + max(0, running max over s <= t of (F_s + offset - z_s)).  Unknown floor (-inf)
     lifts nothing.
+
+    :param shared: runs of this many consecutive rollouts have the same horizontal track
+        (:func:`rollout_axes`: one per heave sample), so the floor is read once per run.
     """
     z = positions[:, :, 2]
-    lift = floor.height_at(positions[:, :, 0], positions[:, :, 1]) + offset - z
+    if shared > 1:
+        under = floor.height_at(positions[::shared, :, 0], positions[::shared, :, 1])
+        under = np.repeat(under, shared, axis=0)
+    else:
+        under = floor.height_at(positions[:, :, 0], positions[:, :, 1])
+    lift = under + offset - z
     np.maximum.accumulate(lift, axis=1, out=lift)
     np.maximum(lift, 0.0, out=lift)
     positions[:, :, 2] = z + lift
@@ -439,11 +447,12 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)
     if drift is not None and not planar:
         t = params.rollout_dt * np.arange(1, positions.shape[1] + 1, dtype=float)
-        positions += drift[None, None, :] * t[None, :, None]
+        for d in range(3):      # per coordinate: each is one block (rollout_axes)
+            positions[:, :, d] += drift[d] * t[None, :]
     else:
         drift = None
     if floor is not None and not planar:
-        follow_floor(positions, floor, floor_offset)
+        follow_floor(positions, floor, floor_offset, shared=len(axes[2]))
     res = params.grid_resolution_2d if planar else params.grid_resolution_3d
     # Inside the margin already (noise, a moving obstacle, a lagging robot): "escape
     # mode".  Nothing may get closer than now, and a candidate must end farther away than

@@ -140,7 +140,7 @@ def floor_points(points: np.ndarray, params: TerrainParams,
     height = xyz[:, 2].reshape(dims)
     seen = np.isfinite(height)
     # a column is gentle when no seen neighbour is steeper than the limit (+ noise)
-    grids = [np.pad(xyz[:, k].reshape(dims), 1, constant_values=np.nan) for k in range(3)]
+    grids = [_nan_border(xyz[:, k].reshape(dims)) for k in range(3)]
     gentle = seen.copy()
     has_neighbour = np.zeros_like(seen)
     with np.errstate(invalid='ignore'):
@@ -204,8 +204,11 @@ def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
     other = (cube[:, None] + offsets[None, :]).ravel()          # (M * 27,)
     at = np.minimum(np.searchsorted(cube, other), len(cube) - 1)
     there = cube[at] == other
-    rows = np.repeat(np.arange(len(cube)), len(offsets))[there]
-    near = csr_matrix((np.ones(len(rows)), (rows, at[there])), shape=(len(cube), len(cube)))
+    # each cube's row lists its neighbours in the offsets' order (the order of the sums)
+    indptr = np.zeros(len(cube) + 1, dtype=np.int64)
+    np.cumsum(there.reshape(len(cube), len(offsets)).sum(axis=1), out=indptr[1:])
+    near = csr_matrix((np.ones(int(indptr[-1])), at[there], indptr),
+                      shape=(len(cube), len(cube)))
     total = near @ own
     count = total[:, 0]
     mean = total[:, 1:4] / count[:, None]
@@ -280,11 +283,18 @@ def _on_neighbour_floor(floor: np.ndarray, flat: np.ndarray, z: np.ndarray, cell
     slope the column up-hill is higher).
     """
     n, m = floor.shape
-    pad = np.pad(floor, 1, constant_values=np.nan)
+    pad = _nan_border(floor)
     nine = np.stack([pad[di:di + n, dj:dj + m] for di, dj in _NINE + 1])
     low = np.fmin.reduce(nine, axis=0).ravel()
     high = np.fmax.reduce(nine, axis=0).ravel()
     return _on_floor(floor.ravel()[flat], low[flat], high[flat], z, cell, params)
+
+
+def _nan_border(grid: np.ndarray) -> np.ndarray:
+    """Return ``grid`` with a border of NaN one cell wide (``np.pad``, without its cost)."""
+    out = np.full((grid.shape[0] + 2, grid.shape[1] + 2), np.nan)
+    out[1:-1, 1:-1] = grid
+    return out
 
 
 def _on_floor(own: np.ndarray, lo: np.ndarray, hi: np.ndarray, z: np.ndarray, cell: float,
