@@ -216,6 +216,23 @@ def test_escape_mode_turns_toward_the_way_out_not_the_target():
     assert float(obs.distance(pos[None])[0]) - 0.3 >= DwaParams().safety_margin
 
 
+def test_on_land_a_measured_vertical_speed_does_not_stop_the_escape():
+    # The MuJoCo fish bobs on its legs: odometry reports a few mm/s of vz on land.  Land
+    # limits have no heave acceleration, so rollouts that carried it would sink 1 cm over
+    # the horizon; inside the margin no turn on the spot was then one any more and the
+    # robot braked for good (barn_062 in the robot profile, 125 s).
+    lim = DynamicLimits.for_medium('land')
+    wall = np.stack([np.full(81, 0.34), np.linspace(-2, 2, 81), np.zeros(81)], axis=1)
+    obs = ObstacleSet(wall, 0.05, 0.15)
+    target = np.array([3.0, 0.3, 0.0])
+    for vz in (0.0, -0.0033, 0.004):
+        res = plan_window(RobotState(np.zeros(3), 0.1, 0.0, 0.0, vz), lim, obs, target,
+                          DwaParams(), DT, 0.3, True)
+        assert res.index >= 0, vz
+        assert np.all(res.positions[:, :, 2] == 0.0)
+        assert res.command[0] == pytest.approx(0.0, abs=1e-9) and res.command[1] != 0.0
+
+
 def test_empty_window_on_shrunk_limits_collapses_to_limit():
     lim = DynamicLimits.for_medium('land')
     state = RobotState(np.zeros(3), 0.0, v=0.23, w=0.31)   # still at water speed

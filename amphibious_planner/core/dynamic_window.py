@@ -20,7 +20,7 @@ omega_b), mixes metres into an angular rate; rotating in place cannot bring a di
 into contact, so only the translational braking bound is imposed (documented in README).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Optional
 
@@ -440,6 +440,12 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         ``dwa.window_from_command`` the window also spans what it reaches
         (:func:`dynamic_window`).
     """
+    if planar and state.vz != 0.0:
+        # The plan on land is flat: a measured vertical speed (the body bobbing on its
+        # legs, a bump) is no heave the rollouts may carry.  With no heave acceleration on
+        # land it would never ramp out, and 3 s of a few mm/s sink a turn on the spot by
+        # a centimetre: escape mode would no longer see it as one.
+        state = replace(state, vz=0.0)
     window = dynamic_window(state, limits, dt, planar,
                             last_command if params.window_from_command else None)
     axes = sample_axes(window, params, planar)
