@@ -98,12 +98,22 @@ def plot_run(world: World, result, out: str, title: Optional[str] = None) -> Non
     d = result.obstacle_distances
     if d is not None and d.size:
         steps = np.arange(len(d))
-        for j in range(d.shape[1]):
-            ax.plot(steps, d[:, j], lw=1, label=str(j + 1))
+        many = d.shape[1] > 12
+        if many:
+            # a BARN world has hundreds: the nearest at each step and the few that came
+            # closest, not a line each
+            with np.errstate(invalid='ignore'):
+                closest = np.argsort(np.nanmin(np.where(np.isfinite(d), d, np.inf), axis=0))
+            for j in closest[:6]:
+                ax.plot(steps, d[:, j], lw=0.8, color='0.7')
+            ax.plot([], [], lw=0.8, color='0.7', label='the 6 obstacles that came closest')
+            ax.plot(steps, np.nanmin(d, axis=1), lw=1.5, color='k', label='nearest obstacle')
+        else:
+            for j in range(d.shape[1]):
+                ax.plot(steps, d[:, j], lw=1, label=str(j + 1))
         ax.axhline(world.robot_radius, color='b', lw=1.5, label='safety (robot radius)')
         ax.set_ylim(0, max(3.0, min(float(np.nanmax(d[np.isfinite(d)])), 10.0)))
-        if d.shape[1] <= 12:
-            ax.legend(loc='upper right', fontsize=6, ncol=2)
+        ax.legend(loc='upper right', fontsize=6, ncol=1 if many else 2)
     ax.set_xlabel('step')
     ax.set_ylabel('distance to obstacle surface [m]')
     ax.set_title('distance from obstacles')
