@@ -603,3 +603,59 @@ def test_a_second_planner_on_the_same_cmd_vel_is_reported(ros):
     assert ros.spin_until(lambda: 'cmd_vel_shared: 2 publishers on /cmd_vel' in statuses,
                           timeout=6.0), statuses[-5:]
     assert first._cmd_writers == 2
+
+
+def test_the_monitor_judges_reached_on_the_truth_around_the_report():
+    # The planner's goal_reached and the simulator's truth are two topics: under load the
+    # status can arrive while the last truth seen is a cycle older, 4 mm outside the
+    # tolerance (two bring-ups side by side on two cores: "reached_by_odometry_only").
+    import time
+
+    from amphibious_planner.resources import world_path
+    from amphibious_planner.sim.world import load_world
+    from amphibious_planner.tools.monitor import JUDGE_WINDOW_S, Monitor
+    from nav_msgs.msg import Odometry
+    import rclpy
+    world = load_world(world_path('amphibious_demo'))
+    tol = world.goal_tolerance
+    rclpy.init(domain_id=fresh_domain())
+    try:
+        def truth(mon, t, off):
+            msg = Odometry()
+            msg.header.stamp = sec_to_stamp(t)
+            msg.pose.pose.position.x = float(world.goal[0] + off)
+            msg.pose.pose.position.y = float(world.goal[1])
+            msg.pose.pose.position.z = float(world.goal[2])
+            mon._on_truth(msg)
+
+        late = Monitor(world, 'ideal')
+        truth(late, 10.0, tol + 0.004)
+        late._on_status(String(data='goal_reached'))      # the truth of its cycle not here
+        assert not late.goal_judged()
+        for k in range(1, 7):                             # it comes, the robot stops inside
+            truth(late, 10.0 + 0.1 * k, tol - 0.01)
+        assert late.goal_judged()
+        s = late.summary(1.0, 'goal reached')
+        assert s['reached'] and s['status'] == 'reached'
+        assert s['goal_error_m'] == pytest.approx(tol - 0.01)
+
+        short = Monitor(world, 'ideal')                   # odometry said so, the truth not
+        for k in range(8):
+            truth(short, 10.0 + 0.1 * k, tol + 0.05)
+            if k == 2:
+                short._on_status(String(data='goal_reached'))
+        assert short.goal_judged()
+        s = short.summary(1.0, 'goal reached')
+        assert not s['reached'] and s['status'] == 'reached_by_odometry_only'
+
+        stalled = Monitor(world, 'ideal')                 # no truth after the report
+        truth(stalled, 10.0, tol - 0.01)
+        stalled._on_status(String(data='goal_reached'))
+        assert not stalled.goal_judged()
+        stalled._report = (stalled._report[0], time.monotonic() - 10.0)
+        assert stalled.goal_judged() and stalled.summary(1.0, 'x')['reached']
+        assert JUDGE_WINDOW_S <= 1.0
+        for m in (late, short, stalled):
+            m.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -318,7 +318,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             if wall - last_report >= 5.0:
                 last_report = wall
                 say(monitor.progress_line(wall))
-            if args.until_goal and monitor.goal_reported:
+            if args.until_goal and monitor.goal_judged():
                 stop_reason['why'] = 'goal reached'
                 break
             if args.timeout is not None and wall > args.timeout:

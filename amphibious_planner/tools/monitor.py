@@ -23,6 +23,14 @@ from ..nodes import diagnostics, qos
 from ..sim.loop import SimulationResult
 from ..sim.world import World
 
+#: Whether the goal was really reached is judged on the true positions within this much
+#: simulated time of the last one seen when the planner said so, s: the status and the
+#: truth are two topics DDS does not order, so either may arrive first (under load the
+#: last truth seen can be a cycle before the planner's decision, 1 to 2 cm short).
+JUDGE_WINDOW_S = 0.5
+#: Longest wall time to wait for the truth after the report, s (a simulator stopped then).
+JUDGE_WAIT_S = 2.0
+
 
 class Monitor(Node):
     """Records odometry, media, statuses and ground truth; sends the goal."""
@@ -42,6 +50,8 @@ class Monitor(Node):
         self._planar_goal = world is not None and \
             str(world.medium_at(world.goal[None])[0]) == 'land'
         self.positions: List[np.ndarray] = []
+        self._stamps: List[float] = []
+        self._report: Optional[tuple] = None    # (last truth stamp, wall time) at the report
         self.media: List[str] = []
         self.medium = 'unknown'
         self.medium_changes: List[str] = []
@@ -81,6 +91,7 @@ class Monitor(Node):
         self.positions.append(np.array([p.x, p.y, p.z]))
         self.media.append(self.medium)
         self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self._stamps.append(self.sim_time)
 
     def true_goal_distance(self) -> float:
         """Distance of the true position to the goal (horizontal for a goal on land)."""
@@ -98,9 +109,29 @@ class Monitor(Node):
         self.status = msg.data
         if msg.data == 'goal_reached' and not self.goal_reported:
             self.goal_reported = True
-            self.goal_error = self.true_goal_distance()
-            self.reached = self.world is not None and \
-                self.goal_error <= self.world.goal_tolerance
+            self._report = (self.sim_time, time.monotonic())
+            self._judge()
+
+    def goal_judged(self) -> bool:
+        """Whether the planner said reached and the truth around that moment has come."""
+        if self._report is None:
+            return False
+        stamp, wall = self._report
+        return self.world is None or self.sim_time >= stamp + JUDGE_WINDOW_S or \
+            time.monotonic() - wall >= JUDGE_WAIT_S
+
+    def _judge(self) -> None:
+        """Set goal_error and reached from the truth around the planner's report."""
+        if self._report is None or self.world is None or not self.positions:
+            return
+        stamp = self._report[0]
+        t = np.array(self._stamps)
+        near = np.abs(t - stamp) <= JUDGE_WINDOW_S
+        pos = np.array(self.positions)[near] if near.any() else np.array(self.positions[-1:])
+        d = self.world.goal[None, :] - pos
+        dist = np.hypot(d[:, 0], d[:, 1]) if self._planar_goal else np.linalg.norm(d, axis=1)
+        self.goal_error = float(dist.min())
+        self.reached = self.goal_error <= self.world.goal_tolerance
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -132,6 +163,7 @@ class Monitor(Node):
         """Return the run summary with the keys of ``simulate --json``."""
         if self.world is None:
             return self._robot_summary(wall, why)
+        self._judge()
         pos = np.array(self.positions) if self.positions else self.world.start[None]
         status = 'reached' if self.reached else \
             'reached_by_odometry_only' if self.goal_reported else why
