@@ -271,3 +271,29 @@ def test_in_the_open_the_carrot_looks_ahead_not_at_the_next_cell():
     # the line to it keeps to the clearance of the path within the grid's error
     line = start + np.linspace(0.0, 1.0, 50)[:, None] * (a - start)
     assert path.clearance_at(line).min() > 0.5
+
+
+def test_in_a_tight_bend_the_aim_is_no_nearer_than_the_robot_radius_along_the_path():
+    # Near the walls the line test sees only the next cell: a bearing toward a point 8 cm
+    # away, inside the robot's own radius, swings with every centimetre it moves (in the
+    # robot profile barn_281 turned on the spot for 60 s chasing it)
+    gap, cx = 0.878, 0.329                            # a corridor along +x, then up +y
+    pts = np.vstack([wall([-2, -gap / 2], [cx + gap, -gap / 2]),
+                     wall([cx + gap, -gap / 2], [cx + gap, 3]),
+                     wall([-2, gap / 2], [cx, gap / 2]), wall([cx, gap / 2], [cx, 3])])
+    start, goal = np.array([0.228, -0.035]), np.array([cx + gap / 2, 3.0])
+    path = NavigationField().path(pts, start, goal, R, 1.0, P)
+    assert path is not None and not path.blocked_start
+    near = carrot(path, goal, 1.0)
+    assert np.linalg.norm(near - start) < 0.1         # what the line test alone gives
+    aim = carrot(path, goal, 1.0, R)
+    assert np.linalg.norm(aim - start) > 0.25
+    # on the path: within half a (diagonal) step of one of its points, and clear
+    assert np.min(np.linalg.norm(path.points - aim, axis=1)) <= \
+        0.5 * np.sqrt(2.0) * P.resolution + 1e-9
+    assert path.clearance_at(aim[None])[0] > 0.0
+    # in the open nothing changes: the aim was a lookahead away already
+    free = NavigationField().path(np.zeros((0, 2)), np.zeros(2), np.array([2.0, 1.0]), R,
+                                  1.0, P)
+    np.testing.assert_array_equal(carrot(free, np.array([2.0, 1.0]), 1.0, R),
+                                  carrot(free, np.array([2.0, 1.0]), 1.0))

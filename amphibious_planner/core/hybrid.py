@@ -462,7 +462,7 @@ class HybridPlanner:
             if guide_on and decision.counteracted:
                 path = self._guide_follow(cloud, q, t, target, planar, replan=True)
             if path is not None:
-                aim = carrot(path, target[:2], cfg.dwa.lookahead)
+                aim = carrot(path, target[:2], cfg.dwa.lookahead, cfg.robot_radius)
                 heading_target = target if np.allclose(aim, target[:2]) else \
                     np.array([aim[0], aim[1], _aim_height(q, target, aim, path, planar)])
             else:

@@ -397,7 +397,8 @@ def grid_clearance(points_xy: np.ndarray, origin: np.ndarray, n: int, res: float
 _QUARTERS = np.array([[-0.25, -0.25], [-0.25, 0.25], [0.25, -0.25], [0.25, 0.25]])
 
 
-def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarray:
+def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float,
+           least: float = 0.0) -> np.ndarray:
     """
     Return the point ``lookahead`` toward the path, cutting the grid's corners.
 
@@ -405,7 +406,10 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarr
     bearing).  The aim is the farthest point of the path (the target included) that the
     robot sees along a straight line no closer to obstacles than the path itself came up
     to there (about 30 candidates tried, farthest first); the carrot lies ``lookahead``
-    along that line, or at the aim if that is nearer.
+    along that line, or at the aim if that is nearer.  An aim nearer than ``least`` (in a
+    tight bend, where the line test sees only the next cell or two) gives way to the point
+    ``least`` along the path: a bearing toward a point inside the robot's own radius swings
+    with every centimetre it moves.
     """
     pts = np.vstack([path.points, np.asarray(target_xy, float)[None, :]])
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -437,11 +441,18 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float) -> np.ndarr
         if len(visible):
             j = visible[0]
             k = ks[j]
+            if d[j] < min(least, lookahead) and cum[-1] > d[j]:
+                return _along_path(pts, seg, cum, min(least, lookahead))
             if d[j] <= lookahead:
                 return pts[k].copy()
             return start + (lookahead / d[j]) * (pts[k] - start)
-    if cum[-1] <= lookahead:
+    return _along_path(pts, seg, cum, lookahead)
+
+
+def _along_path(pts: np.ndarray, seg: np.ndarray, cum: np.ndarray, s: float) -> np.ndarray:
+    """Return the point at arc length ``s`` along the polyline ``pts`` (its end if shorter)."""
+    if cum[-1] <= s:
         return pts[-1].copy()
-    k = int(np.searchsorted(cum, lookahead))
-    a = (lookahead - cum[k - 1]) / max(seg[k - 1], 1e-12)
+    k = int(np.searchsorted(cum, s))
+    a = (s - cum[k - 1]) / max(seg[k - 1], 1e-12)
     return pts[k - 1] + a * (pts[k] - pts[k - 1])
