@@ -285,11 +285,9 @@ def follow_floor(positions: np.ndarray, floor, offset: float, shared: int = 1) -
         (:func:`rollout_axes`: one per heave sample), so the floor is read once per run.
     """
     z = positions[:, :, 2]
+    under = floor.height_at(positions[::shared, :, 0], positions[::shared, :, 1])
     if shared > 1:
-        under = floor.height_at(positions[::shared, :, 0], positions[::shared, :, 1])
         under = np.repeat(under, shared, axis=0)
-    else:
-        under = floor.height_at(positions[:, :, 0], positions[:, :, 1])
     lift = under + offset - z
     np.maximum.accumulate(lift, axis=1, out=lift)
     np.maximum(lift, 0.0, out=lift)

@@ -301,7 +301,7 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
                                              not np.allclose(vg_points[-1], res.virtual_goal)):
             vg_points.append(res.virtual_goal.copy())
         if res.status == GOAL_REACHED:
-            reached = _true_goal_distance(world, truth.position, planar_goal) <= \
+            reached = float(true_goal_distance(world, truth.position, planar_goal)) <= \
                 world.goal_tolerance
             status = 'reached' if reached else 'reached_by_odometry_only'
             break
@@ -341,7 +341,7 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
         obstacle_distances=world.obstacle_distances(pos), virtual_goal_points=vg_points)
 
 
-def _true_goal_distance(world: World, position: np.ndarray, planar: bool) -> float:
-    """Distance of the true position to the goal: horizontal for a goal on land."""
-    d = world.goal - position
-    return float(np.hypot(d[0], d[1]) if planar else np.linalg.norm(d))
+def true_goal_distance(world: World, positions: np.ndarray, planar: bool) -> np.ndarray:
+    """Distance of true positions, (3,) or (N, 3), to the goal: horizontal on land."""
+    d = world.goal - np.asarray(positions, float)
+    return np.hypot(d[..., 0], d[..., 1]) if planar else np.linalg.norm(d, axis=-1)

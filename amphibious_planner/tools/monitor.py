@@ -20,7 +20,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from ..nodes import diagnostics, qos
-from ..sim.loop import SimulationResult
+from ..sim.loop import SimulationResult, true_goal_distance
 from ..sim.world import World
 
 #: Whether the goal was really reached is judged on the true positions within this much
@@ -93,13 +93,6 @@ class Monitor(Node):
         self.sim_time = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         self._stamps.append(self.sim_time)
 
-    def true_goal_distance(self) -> float:
-        """Distance of the true position to the goal (horizontal for a goal on land)."""
-        if not self.positions or self.world is None:
-            return math.inf
-        d = self.world.goal - self.positions[-1]
-        return float(np.hypot(d[0], d[1]) if self._planar_goal else np.linalg.norm(d))
-
     def _on_medium(self, msg: String) -> None:
         if msg.data != self.medium:
             self.medium_changes.append(msg.data)
@@ -110,7 +103,6 @@ class Monitor(Node):
         if msg.data == 'goal_reached' and not self.goal_reported:
             self.goal_reported = True
             self._report = (self.sim_time, time.monotonic())
-            self._judge()
 
     def goal_judged(self) -> bool:
         """Whether the planner said reached and the truth around that moment has come."""
@@ -128,9 +120,7 @@ class Monitor(Node):
         t = np.array(self._stamps)
         near = np.abs(t - stamp) <= JUDGE_WINDOW_S
         pos = np.array(self.positions)[near] if near.any() else np.array(self.positions[-1:])
-        d = self.world.goal[None, :] - pos
-        dist = np.hypot(d[:, 0], d[:, 1]) if self._planar_goal else np.linalg.norm(d, axis=1)
-        self.goal_error = float(dist.min())
+        self.goal_error = float(true_goal_distance(self.world, pos, self._planar_goal).min())
         self.reached = self.goal_error <= self.world.goal_tolerance
 
     def _on_diag(self, msg: DiagnosticArray) -> None:

@@ -102,8 +102,7 @@ def plot_run(world: World, result, out: str, title: Optional[str] = None) -> Non
         if many:
             # a BARN world has hundreds: the nearest at each step and the few that came
             # closest, not a line each
-            with np.errstate(invalid='ignore'):
-                closest = np.argsort(np.nanmin(np.where(np.isfinite(d), d, np.inf), axis=0))
+            closest = np.argsort(np.where(np.isfinite(d), d, np.inf).min(axis=0))
             for j in closest[:6]:
                 ax.plot(steps, d[:, j], lw=0.8, color='0.7')
             ax.plot([], [], lw=0.8, color='0.7', label='the 6 obstacles that came closest')
