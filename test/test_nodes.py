@@ -609,6 +609,7 @@ def test_the_monitor_judges_reached_on_the_truth_around_the_report():
     # The planner's goal_reached and the simulator's truth are two topics: under load the
     # status can arrive while the last truth seen is a cycle older, 4 mm outside the
     # tolerance (two bring-ups side by side on two cores: "reached_by_odometry_only").
+    import os
     import time
 
     from amphibious_planner.resources import world_path
@@ -618,6 +619,7 @@ def test_the_monitor_judges_reached_on_the_truth_around_the_report():
     import rclpy
     world = load_world(world_path('amphibious_demo'))
     tol = world.goal_tolerance
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'     # as InProcess does
     rclpy.init(domain_id=fresh_domain())
     try:
         def truth(mon, t, off):
