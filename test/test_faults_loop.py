@@ -9,6 +9,7 @@ the real-time factor on two cores (the robot profile's loop over DDS is test_clo
 
 import math
 import os
+import re
 import signal
 import time
 
@@ -164,6 +165,15 @@ def test_planner_and_dynamics_server_restarts(loop):
     assert finite_and_within(rec) > 100
 
 
+def _first_stop_logged(log: str, after: float):
+    """System time of the planner's first ``status: clock_stalled|odometry_stale`` after."""
+    for m in re.finditer(r'\[(\d+\.\d+)\] \[[^\]]*planner\]: status: '
+                         r'(clock_stalled|odometry_stale)', log):
+        if float(m.group(1)) > after:
+            return float(m.group(1))
+    return None
+
+
 def test_a_stopped_simulator_stops_the_robot_on_the_wall_clock_and_it_resumes(loop):
     # SIGSTOP freezes fish_sim: no /clock, no odometry, no clouds. The planner's ROS timers
     # run on /clock and stand still; its steady-clock watchdog must stop the robot.
@@ -174,7 +184,7 @@ def test_a_stopped_simulator_stops_the_robot_on_the_wall_clock_and_it_resumes(lo
                      rec.cmds[-1][1].linear.x > 0.0, 60), rec.statuses[-5:]
     sim = procs.procs['fish_sim']
     os.killpg(sim.pid, signal.SIGSTOP)
-    stopped = time.monotonic()
+    stopped, stopped_system = time.monotonic(), time.time()
     try:
         ros.spin_for(3.0)
     finally:
@@ -182,8 +192,13 @@ def test_a_stopped_simulator_stops_the_robot_on_the_wall_clock_and_it_resumes(lo
     zero = [t for t, c, _ in rec.cmd_wall if t > stopped and c.linear.x == 0.0 and
             c.angular.z == 0.0 and c.linear.z == 0.0]
     assert zero, rec.statuses[-5:]
+    # The planner's own latency, from the system-clock stamp of its log line (it logs the
+    # stop right after publishing the zero Twist): the bound is the planner's, not the
+    # delivery to this recorder, which a loaded host may hold back a second.
+    said = _first_stop_logged(procs.tail('planner', 400), stopped_system)
     bound = 0.25 + 0.1                                  # odom_timeout + one period
-    assert zero[0] - stopped <= bound + 0.3, zero[0] - stopped   # + delivery, loaded host
+    assert said is not None and said - stopped_system <= bound + 0.1, \
+        (said and said - stopped_system, zero[0] - stopped, procs.tail('planner'))
     assert any(t > stopped and s == 'clock_stalled' for t, s in rec.status_wall)
     moving = [t for t, c, _ in rec.cmd_wall if zero[0] < t < stopped + 3.0 and
               (c.linear.x != 0.0 or c.angular.z != 0.0)]
