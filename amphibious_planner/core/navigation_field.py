@@ -424,29 +424,47 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float,
         # only aims inside the grid (the target may be kilometres away)
         inside = d <= 1.5 * path.resolution * (path.clearance.shape[0] // 2 + 1)
         ks, d = ks[inside], d[inside]
-    if path.clearance is not None and len(ks):
-        m = max(2, int(np.ceil(d.max() / (0.5 * path.resolution))) + 1)
-        f = np.linspace(0.0, 1.0, m)[1:]
-        lines = start + f[None, :, None] * (pts[ks] - start)[:, None, :]
-        line_c = path.clearance_at(lines.reshape(-1, 2)).reshape(len(ks), m - 1).min(axis=1)
-        # away from the obstacles the grid's clearances are those of the distance
-        # transform, good to ``err``: a line that dips less than that below the path's is
-        # no closer to anything (in the open, 0.6 m from everything, a line 4 cm "closer"
-        # would otherwise leave only the next cell as the aim, and the robot would turn
-        # on the spot toward a point beside it)
-        err = 0.75 * math.sqrt(2.0) * path.resolution
-        path_k = path_c[ks]
+    j = _farthest_visible(path, start, pts[ks], d, path_c[ks]) if len(ks) else None
+    if j is not None:
+        k = ks[j]
+        if d[j] < min(least, lookahead) and cum[-1] > d[j]:
+            return _along_path(pts, seg, cum, min(least, lookahead))
+        if d[j] <= lookahead:
+            return pts[k].copy()
+        return start + (lookahead / d[j]) * (pts[k] - start)
+    return _along_path(pts, seg, cum, lookahead)
+
+
+#: Candidate aims :func:`carrot` tests in one batch, farthest first: the farthest visible
+#: one is wanted, so in the open the first batch decides and the rest is not sampled.
+CARROT_BATCH = 6
+
+
+def _farthest_visible(path: GuidePath, start: np.ndarray, aims: np.ndarray, d: np.ndarray,
+                      path_c: np.ndarray) -> Optional[int]:
+    """
+    Index of the first of ``aims`` (farthest first) seen along a clear line, or None.
+
+    A line is clear when it comes no closer to obstacles than the path itself did up to
+    that aim (``path_c``), sampled every half cell.  Away from the obstacles the grid's
+    clearances are those of the distance transform, good to ``err``: a line that dips less
+    than that below the path's is no closer to anything (in the open, 0.6 m from
+    everything, a line 4 cm "closer" would otherwise leave only the next cell as the aim,
+    and the robot would turn on the spot toward a point beside it).
+    """
+    m = max(2, int(np.ceil(d.max() / (0.5 * path.resolution))) + 1)
+    f = np.linspace(0.0, 1.0, m)[1:]
+    err = 0.75 * math.sqrt(2.0) * path.resolution
+    for lo in range(0, len(aims), CARROT_BATCH):
+        hi = min(lo + CARROT_BATCH, len(aims))
+        lines = start + f[None, :, None] * (aims[lo:hi] - start)[:, None, :]
+        line_c = path.clearance_at(lines.reshape(-1, 2)).reshape(hi - lo, m - 1).min(axis=1)
+        path_k = path_c[lo:hi]
         visible = np.flatnonzero((line_c >= path_k - 1e-9) |
                                  ((line_c >= path_k - err) & (line_c >= 2.0 * err)))
         if len(visible):
-            j = visible[0]
-            k = ks[j]
-            if d[j] < min(least, lookahead) and cum[-1] > d[j]:
-                return _along_path(pts, seg, cum, min(least, lookahead))
-            if d[j] <= lookahead:
-                return pts[k].copy()
-            return start + (lookahead / d[j]) * (pts[k] - start)
-    return _along_path(pts, seg, cum, lookahead)
+            return lo + int(visible[0])
+    return None
 
 
 def _along_path(pts: np.ndarray, seg: np.ndarray, cum: np.ndarray, s: float) -> np.ndarray:
