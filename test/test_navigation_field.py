@@ -297,3 +297,24 @@ def test_in_a_tight_bend_the_aim_is_no_nearer_than_the_robot_radius_along_the_pa
                                   1.0, P)
     np.testing.assert_array_equal(carrot(free, np.array([2.0, 1.0]), 1.0, R),
                                   carrot(free, np.array([2.0, 1.0]), 1.0))
+
+
+def test_the_carrot_tested_in_batches_picks_the_aim_all_lines_at_once_give(monkeypatch):
+    # the farthest visible aim decides; batching the line tests must not change which
+    from amphibious_planner.core import navigation_field as nf
+    rng = np.random.default_rng(3)
+    field = NavigationField()
+    for _ in range(40):
+        centres = rng.uniform(-3.0, 3.0, size=(12, 2))
+        posts = np.vstack([sample_cylinder(np.r_[c, 0.0], rng.uniform(0.1, 0.4), 0.0, 0.0,
+                                           0.05)[:, :2] for c in centres])
+        start = rng.uniform(-3.0, 3.0, 2)
+        goal = rng.uniform(-4.0, 4.0, 2)
+        path = field.path(posts, start, goal, R, 1.0, P)
+        if path is None:
+            continue
+        monkeypatch.setattr(nf, 'CARROT_BATCH', nf.CARROT_BATCH)
+        batched = carrot(path, goal, 1.0, R)
+        monkeypatch.setattr(nf, 'CARROT_BATCH', 10_000)
+        at_once = carrot(path, goal, 1.0, R)
+        np.testing.assert_array_equal(batched, at_once)
