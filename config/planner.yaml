@@ -95,6 +95,8 @@
       replan_period: 0.5
       # Under water the wavefront plans in the horizontal plane over the obstacle points within this height of the robot (it keeps its depth control to the field); 0 = the paper's 3-D force alone under water, m. [0 .. 10]
       water_slice: 0.4
+      # Under water the depth along the wavefront path changes at most this much per metre ahead (rise over run) until the goal is the aim: a forward sonar that sees 15 deg below the horizon sees where a fish gliding at 11 deg dives to before it gets there (a steeper dive runs into what it has not seen). [0 .. 100]
+      max_glide_slope: 0.2
     terrain:
       # Height of base_link above the ground when the robot stands on it (its half height), m: the ground plane on land lies this far below it along the body z axis, and rollouts under water stay this far above the seen bottom. [0 .. 2]
       base_height: 0.064

@@ -216,8 +216,10 @@ class HybridPlanner:
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         if medium not in ('land', 'water'):
             return pts
-        # level ground a tilted scan grazes (a bump on land, the beach seen from the water)
-        level = ground_level(pts, float(sensor[2]), tp)
+        # level ground a tilted scan grazes (a bump on land, the beach seen from the
+        # waterline); a sonar's ping is no scan: the level most of a ping shares near the
+        # shore can be a boulder's top (the bottom is floor_points' to find)
+        level = ground_level(pts, float(sensor[2]), tp) if planar_scan else None
         ground = np.abs(pts[:, 2] - level) <= tp.min_obstacle_height if level is not None \
             else np.zeros(len(pts), dtype=bool)
         if medium == 'land':
@@ -464,7 +466,8 @@ class HybridPlanner:
             if path is not None:
                 aim = carrot(path, target[:2], cfg.dwa.lookahead, cfg.robot_radius)
                 heading_target = target if np.allclose(aim, target[:2]) else \
-                    np.array([aim[0], aim[1], _aim_height(q, target, aim, path, planar)])
+                    np.array([aim[0], aim[1], _aim_height(q, target, aim, path, planar,
+                                                           cfg.guide.max_glide_slope)])
             else:
                 heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
         else:
@@ -684,19 +687,22 @@ def _remaining(path: GuidePath, q_xy: np.ndarray, target_xy: np.ndarray, max_off
 
 
 def _aim_height(q: np.ndarray, target: np.ndarray, aim_xy: np.ndarray, path: GuidePath,
-                planar: bool) -> float:
+                planar: bool, glide: float = math.inf) -> float:
     """
     Height of a heading target on the wavefront path.
 
     On land the robot's own; under water the target's depth is approached evenly along the
     remaining path (the slope of the straight line there), so the wavefront steers in the
-    horizontal plane and the depth follows.
+    horizontal plane and the depth follows; no steeper than ``glide`` (rise over run,
+    ``guide.max_glide_slope``), so that a forward sonar sees where the fish is diving to
+    before it gets there.
     """
     if planar:
         return float(q[2])
     ahead = float(np.linalg.norm(np.asarray(aim_xy, float) - q[:2]))
     share = min(1.0, ahead / max(path.length_to_go, 1e-6))
-    return float(q[2] + share * (target[2] - q[2]))
+    rise = share * (target[2] - q[2])
+    return float(q[2] + min(max(rise, -glide * ahead), glide * ahead))
 
 
 def _along(q: np.ndarray, force: np.ndarray, target: np.ndarray,

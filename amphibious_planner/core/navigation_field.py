@@ -63,6 +63,7 @@ class GuideParams:
     hysteresis: float = 0.25
     replan_period: float = 0.5
     water_slice: float = 0.4
+    max_glide_slope: float = 0.2
 
 
 @dataclass

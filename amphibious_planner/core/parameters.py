@@ -196,6 +196,11 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
        'Under water the wavefront plans in the horizontal plane over the obstacle points '
        'within this height of the robot (it keeps its depth control to the field); 0 = '
        "the paper's 3-D force alone under water, m."),
+    _f('guide.max_glide_slope', 0.2, 0.0, 100.0,
+       'Under water the depth along the wavefront path changes at most this much per '
+       'metre ahead (rise over run) until the goal is the aim: a forward sonar that sees '
+       '15 deg below the horizon sees where a fish gliding at 11 deg dives to before it '
+       'gets there (a steeper dive runs into what it has not seen).'),
 )
 
 TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
