@@ -23,6 +23,8 @@ FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_tra
             'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing')
 ROBOT_RADIUS = 0.3
 WATER = [[6.0, -30.0], [60.0, -30.0], [60.0, 30.0], [6.0, 30.0]]
+#: The shore of WATER (its x), and the slope and depth of the bottom off it.
+SHORE_X, SHORE_SLOPE, WATER_DEPTH = 6.0, 0.5, 3.0
 
 
 def _wall(a, b, z=0.0, step=0.05) -> List[List[float]]:
@@ -106,10 +108,15 @@ def _doc(family: str, seed: int, rng: np.random.Generator) -> Dict:
             cyl([rng.uniform(1.5, 5.2), rng.uniform(-2, 2) + 0.5 * goal[1]],
                 rng.uniform(0.15, 0.4))
         for _ in range(int(rng.integers(3, 6))):
-            obstacles.append({'type': 'sphere', 'center': [
-                float(rng.uniform(7.5, goal[0] - 0.8)),
-                float(rng.uniform(-2, 2) + 0.8 * goal[1]), float(rng.uniform(-2.2, -0.4))],
-                'radius': float(rng.uniform(0.25, 0.5))})
+            centre = [float(rng.uniform(7.5, goal[0] - 0.8)),
+                      float(rng.uniform(-2, 2) + 0.8 * goal[1]), float(rng.uniform(-2.2, -0.4))]
+            radius = float(rng.uniform(0.25, 0.5))
+            # a rock may be half sunk in the slope, not buried under it (nothing sees or
+            # touches it there, but its surface would count in the clearance)
+            bottom = max(-SHORE_SLOPE * (centre[0] - SHORE_X), -WATER_DEPTH)
+            if centre[2] + radius < bottom + 0.05:
+                centre[2] = float(rng.uniform(bottom + 0.05 - radius, -0.4))
+            obstacles.append({'type': 'sphere', 'center': centre, 'radius': radius})
     else:
         raise ValueError(f'unknown family {family!r}')
     yaw = float(heading + rng.uniform(-0.5, 0.5))
@@ -118,7 +125,7 @@ def _doc(family: str, seed: int, rng: np.random.Generator) -> Dict:
            'goal': {'position': [float(goal[0]), float(goal[1]), z_goal], 'tolerance': 0.25},
            'robot': {'radius': ROBOT_RADIUS}, 'obstacles': obstacles}
     if water is not None:
-        doc['water'] = {'polygon': water, 'depth': 3.0, 'shore_slope': 0.5}
+        doc['water'] = {'polygon': water, 'depth': WATER_DEPTH, 'shore_slope': SHORE_SLOPE}
     return doc
 
 
