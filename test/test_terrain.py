@@ -231,3 +231,67 @@ def test_the_closed_form_eigen_solution_matches_numpy():
     np.testing.assert_allclose(np.abs(np.einsum('ij,ij->i', vec, expected_vecs[:, :, 0])),
                                1.0, atol=1e-9)
     np.testing.assert_allclose(np.abs(vec[:50, 2]), 1.0, atol=1e-9)
+
+
+def _slope_with_boulder(rng, x_far: float):
+    """A 0.5 slope off a shore at x = 6 (1 cm noise) and a boulder half sunk in it."""
+    xs, ys = np.meshgrid(np.arange(6.5, x_far, 0.05), np.arange(-2.0, 2.0, 0.05),
+                         indexing='ij')
+    bottom = np.stack([xs.ravel(), ys.ravel(), -0.5 * (xs.ravel() - 6.0)], axis=1)
+    centre, r = np.array([8.0, 0.0, -1.05]), 0.45      # 0.4 m above the bottom
+    bottom = bottom[np.linalg.norm(bottom - centre, axis=1) > r]
+    sensor = np.array([6.3, 0.0, -0.1])
+    rock = sample_sphere(centre, r, 0.03)
+    seen = (rock[:, 2] > -0.5 * (rock[:, 0] - 6.0)) & \
+        (np.einsum('ij,ij->i', rock - centre, sensor - rock) > 0.0)
+    rock = rock[seen]
+    pts = np.vstack([bottom, rock]) + rng.normal(0.0, 0.01, (len(bottom) + len(rock), 3))
+    high = np.r_[np.zeros(len(bottom), bool),
+                 rock[:, 2] > -0.5 * (rock[:, 0] - 6.0) + TP.floor_band + 0.05]
+    return pts, sensor, len(bottom), high
+
+
+def test_a_boulder_half_sunk_in_the_slope_is_an_obstacle_not_floor(params):
+    # at 25 cm columns the boulder's top and flanks are gentle enough to join the floor's
+    # patch; it rises 0.4 m above the plane of the slope around it
+    pts, sensor, n_bottom, _ = _slope_with_boulder(np.random.default_rng(2), 10.0)
+    terrain, _, _ = floor_points(pts, TP, sensor)
+    top = np.r_[np.zeros(n_bottom, bool), np.ones(len(pts) - n_bottom, bool)] & \
+        (pts[:, 2] > -0.5 * (pts[:, 0] - 6.0) + 2.0 * TP.floor_band)
+    assert terrain[:n_bottom].mean() > 0.9
+    assert top.sum() > 100 and terrain[top].mean() < 0.05, terrain[top].mean()
+    kept = HybridPlanner(planner_config(params['planner'])).terrain_filter(
+        pts, sensor, sensor, np.eye(3), 'water', 0.0)
+    d = np.linalg.norm(kept[:, None, :] - pts[top][None, :, :], axis=2).min(axis=0)
+    assert (d < 1e-12).mean() > 0.9
+    assert len(kept) < 0.1 * n_bottom + top.sum()
+
+
+def test_the_sonar_approaching_a_boulder_on_the_slope_keeps_it(params):
+    # MuJoCo and the sonar: closing in on a boulder from up the slope, most of a ping lies
+    # on its top, which the lidar's level-ground test took for ground
+    from amphibious_planner.sim.profiles import RobotRig
+    from amphibious_planner.sim.world import world_from_document
+    from amphibious_planner.tools.bench_worlds import WATER
+    centre, r = np.array([7.75, -1.68, -0.95]), 0.47
+    world = world_from_document({
+        'name': 'boulder', 'start': {'position': [6.2, -1.68, -0.05], 'yaw': 0.0},
+        'goal': {'position': [12.0, 0.0, -1.5], 'tolerance': 0.25}, 'robot': {'radius': 0.3},
+        'obstacles': [{'type': 'sphere', 'center': centre.tolist(), 'radius': r}],
+        'water': {'polygon': WATER, 'depth': 3.0, 'shore_slope': 0.5}})
+    rig = RobotRig(world, seed=0)
+    planner = HybridPlanner(planner_config(params['planner']))
+    seen = kept = 0
+    for k in range(60):
+        truth, o = rig.truth(), rig.odometry
+        raw = rig.sonar.ping(truth)
+        if len(raw):
+            pts, origin = rig.frames.to_odom(rig.sonar.mount.frame, raw, o.position,
+                                             o.rotation)
+            out = planner.terrain_filter(pts, origin, o.position, o.rotation, 'water',
+                                         0.1 * k)
+            if k >= 30:
+                seen += int((np.abs(np.linalg.norm(pts - centre, axis=1) - r) < 0.05).sum())
+                kept += int((np.abs(np.linalg.norm(out - centre, axis=1) - r) < 0.05).sum())
+        rig.advance(np.array([0.15, 0.0, -0.05]), 0.1)
+    assert seen > 200 and kept >= 0.9 * seen, (kept, seen)

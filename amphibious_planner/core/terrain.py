@@ -163,7 +163,8 @@ def floor_points(points: np.ndarray, params: TerrainParams,
     big = sizes * c * c >= params.floor_min_area
     big[0] = False
     floor = big[labels]
-    height = _level_bumps(height, floor, c, params.floor_band)
+    height, bumps = _level_bumps(height, floor, c, params.floor_band)
+    floor |= bumps
     on_floor = floor.ravel()[flat]
     terrain = on_floor & (pts[:, 2] <= height.ravel()[flat] + params.floor_band)
     # returns in the columns around the floor's edge (the last column before the surface,
@@ -181,53 +182,55 @@ BUMP_WINDOW_M = 1.0
 
 
 def _level_bumps(height: np.ndarray, floor: np.ndarray, cell: float,
-                 band: float) -> np.ndarray:
+                 band: float) -> Tuple[np.ndarray, np.ndarray]:
     """
-    Return the floor heights with the tops of bumps on it lowered onto the bottom.
+    Find the bumps on the floor: the columns that stand on the bottom, not in it.
 
     A boulder resting on the bottom is gentle on top and, at a ``floor_cell`` of 25 cm,
-    often at its flanks too, so its columns join the floor's patch: its returns would be
-    taken for the bottom and the rollouts lifted over it.  The bottom is locally a plane
-    (the shore slope, the flat sea bed); a floor column more than ``band`` above the plane
-    fitted to the floor columns within :data:`BUMP_WINDOW_M` around it (least squares,
-    fitted again without such columns) stands on the bottom instead: its floor height
-    becomes the plane's there, so the returns above it are an obstacle.  Columns with
-    fewer than six floor columns around them, or with those in a line, keep their height.
+    often at its flanks too, so its columns join the floor's patch (or border it): its
+    returns would be taken for the bottom and the rollouts lifted over it.  The bottom is
+    locally a plane (the shore slope, the flat sea bed); a seen column whose height lies
+    more than ``band`` above the plane fitted to the floor columns within
+    :data:`BUMP_WINDOW_M` around it (least squares, fitted again without such columns) is a
+    bump.  Columns with fewer than six floor columns around them, or with those in a line,
+    are none.
+
+    :return: (the heights with each bump's lowered onto the plane, the bumps (bool)): the
+        bottom under a boulder is that plane.
     """
     n, m = height.shape
-    w = 2 * int(math.ceil(BUMP_WINDOW_M / cell)) + 1
+    bump = np.zeros((n, m), dtype=bool)
     if not floor.any() or min(n, m) < 3:
-        return height
+        return height, bump
+    w = 2 * int(math.ceil(BUMP_WINDOW_M / cell)) + 1
     ii, jj = np.meshgrid(np.arange(n, dtype=float), np.arange(m, dtype=float), indexing='ij')
+    seen = np.isfinite(height)
     z = np.where(floor, height, 0.0)
     use = floor
-    out = height
+    fit = np.full(n * m, np.nan)
     for _ in range(2):
         mk = use.astype(float)
-        terms = (mk, mk * ii, mk * jj, mk * z, mk * ii * ii, mk * ii * jj, mk * jj * jj,
-                 mk * ii * z, mk * jj * z)
-        s1, si, sj, sz, sii, sij, sjj, siz, sjz = (
-            uniform_filter(t, size=w, mode='constant') * (w * w) for t in terms)
-        rows = np.flatnonzero(floor.ravel() & (s1.ravel() >= 5.5))
-        a = np.stack([s1.ravel()[rows], si.ravel()[rows], sj.ravel()[rows],
-                      si.ravel()[rows], sii.ravel()[rows], sij.ravel()[rows],
-                      sj.ravel()[rows], sij.ravel()[rows], sjj.ravel()[rows]],
-                     axis=1).reshape(-1, 3, 3)
-        b = np.stack([sz.ravel()[rows], siz.ravel()[rows], sjz.ravel()[rows]], axis=1)
-        ok = np.abs(np.linalg.det(a)) > 1e-6 * np.maximum(s1.ravel()[rows], 1.0) ** 3
+        sums = [uniform_filter(t, size=w, mode='constant').ravel() * (w * w)
+                for t in (mk, mk * ii, mk * jj, mk * z, mk * ii * ii, mk * ii * jj,
+                          mk * jj * jj, mk * ii * z, mk * jj * z)]
+        s1, si, sj, sz, sii, sij, sjj, siz, sjz = sums
+        rows = np.flatnonzero(seen.ravel() & (s1 >= 5.5))
+        a = np.stack([s1[rows], si[rows], sj[rows], si[rows], sii[rows], sij[rows],
+                      sj[rows], sij[rows], sjj[rows]], axis=1).reshape(-1, 3, 3)
+        b = np.stack([sz[rows], siz[rows], sjz[rows]], axis=1)
+        ok = np.abs(np.linalg.det(a)) > 1e-6 * np.maximum(s1[rows], 1.0) ** 3
         rows, a, b = rows[ok], a[ok], b[ok]
-        fit = np.full(n * m, np.nan)
+        fit[:] = np.nan
         if len(rows):
             coef = np.linalg.solve(a, b[:, :, None])[:, :, 0]
-            fit[rows] = coef[:, 0] + coef[:, 1] * ii.ravel()[rows] + coef[:, 2] * jj.ravel()[rows]
-        fit = fit.reshape(n, m)
+            fit[rows] = coef[:, 0] + coef[:, 1] * ii.ravel()[rows] + \
+                coef[:, 2] * jj.ravel()[rows]
         with np.errstate(invalid='ignore'):
-            bump = floor & (height - fit > band)
-        if not bump.any():
-            return out
+            bump = seen & (height - fit.reshape(n, m) > band)
+        if not (bump & floor).any():
+            break
         use = floor & ~bump
-        out = np.where(bump, fit, height)
-    return out
+    return np.where(bump, fit.reshape(n, m), height), bump
 
 
 def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
