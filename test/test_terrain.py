@@ -234,7 +234,7 @@ def test_the_closed_form_eigen_solution_matches_numpy():
 
 
 def _slope_with_boulder(rng, x_far: float):
-    """A 0.5 slope off a shore at x = 6 (1 cm noise) and a boulder half sunk in it."""
+    """Return a 0.5 slope off a shore at x = 6 (1 cm noise) and a boulder half sunk in it."""
     xs, ys = np.meshgrid(np.arange(6.5, x_far, 0.05), np.arange(-2.0, 2.0, 0.05),
                          indexing='ij')
     bottom = np.stack([xs.ravel(), ys.ravel(), -0.5 * (xs.ravel() - 6.0)], axis=1)
