@@ -436,8 +436,10 @@ def carrot(path: GuidePath, target_xy: np.ndarray, lookahead: float,
     return _along_path(pts, seg, cum, lookahead)
 
 
-#: Candidate aims :func:`carrot` tests in one batch, farthest first: the farthest visible
-#: one is wanted, so in the open the first batch decides and the rest is not sampled.
+#: Candidate aims :func:`carrot` tests first, the farthest: the farthest visible one is
+#: wanted, so in the open they decide and the other lines are not sampled; the rest are
+#: tested together (batch after batch, the calls would cost more than the lines they save
+#: in clutter, where the aim is near).
 CARROT_BATCH = 6
 
 
@@ -456,8 +458,9 @@ def _farthest_visible(path: GuidePath, start: np.ndarray, aims: np.ndarray, d: n
     m = max(2, int(np.ceil(d.max() / (0.5 * path.resolution))) + 1)
     f = np.linspace(0.0, 1.0, m)[1:]
     err = 0.75 * math.sqrt(2.0) * path.resolution
-    for lo in range(0, len(aims), CARROT_BATCH):
-        hi = min(lo + CARROT_BATCH, len(aims))
+    for lo, hi in ((0, min(CARROT_BATCH, len(aims))), (CARROT_BATCH, len(aims))):
+        if lo >= hi:
+            break
         lines = start + f[None, :, None] * (aims[lo:hi] - start)[:, None, :]
         line_c = path.clearance_at(lines.reshape(-1, 2)).reshape(hi - lo, m - 1).min(axis=1)
         path_k = path_c[lo:hi]
