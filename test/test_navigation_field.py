@@ -318,3 +318,24 @@ def test_the_carrot_tested_in_batches_picks_the_aim_all_lines_at_once_give(monke
         monkeypatch.setattr(nf, 'CARROT_BATCH', 10_000)
         at_once = carrot(path, goal, 1.0, R)
         np.testing.assert_array_equal(batched, at_once)
+
+
+@pytest.mark.parametrize('glide', [0.2, 100.0])
+def test_under_water_the_aim_dives_no_steeper_than_the_glide_slope(params, glide):
+    # a goal 2.8 m down, 6 m ahead: the straight line dives at 0.47; the sonar sees 15 deg
+    # (0.27) below the horizon, so the aim descends at most guide.max_glide_slope
+    cfg = planner_config(dict(params['planner'], **{'guide.max_glide_slope': glide}))
+    planner = HybridPlanner(cfg)
+    planner.set_goal(np.array([6.0, 0.0, -3.0]))
+    limits = medium_limits(params['dynamics'])['water']
+    q = np.array([0.0, 0.0, -0.2])
+    res = planner.plan(RobotState(q, 0.0, 0.2), np.zeros((0, 3)), 'water', limits, 0.0)
+    aim = res.heading_target
+    ahead = np.linalg.norm(aim[:2] - q[:2])
+    assert ahead > 0.5 and np.linalg.norm(aim[:2] - res.target[:2]) > 1.0   # a carrot
+    slope = (q[2] - aim[2]) / ahead
+    if glide < 1.0:
+        assert slope == pytest.approx(glide, abs=1e-9)
+    else:
+        assert slope == pytest.approx(2.8 / 6.0, abs=0.02)             # the straight line
+    assert np.all(np.isfinite(res.command))
