@@ -465,9 +465,11 @@ class HybridPlanner:
                 path = self._guide_follow(cloud, q, t, target, planar, replan=True)
             if path is not None:
                 aim = carrot(path, target[:2], cfg.dwa.lookahead, cfg.robot_radius)
-                heading_target = target if np.allclose(aim, target[:2]) else \
-                    np.array([aim[0], aim[1], _aim_height(q, target, aim, path, planar,
-                                                           cfg.guide.max_glide_slope)])
+                if np.allclose(aim, target[:2]):
+                    heading_target = target
+                else:
+                    z = _aim_height(q, target, aim, path, planar, cfg.guide.max_glide_slope)
+                    heading_target = np.array([aim[0], aim[1], z])
             else:
                 heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
         else:
