@@ -53,6 +53,12 @@ class Water:
     shore_slope: float = 0.5
     current: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
+    def bottom_z(self, xy: np.ndarray) -> np.ndarray:
+        """Height of the bottom under (N, 2) positions inside the polygon, metres."""
+        edge = distance_to_polygon_edges(np.atleast_2d(np.asarray(xy, float))[:, :2],
+                                         self.polygon)
+        return self.surface_z - np.minimum(self.depth, self.shore_slope * edge)
+
 
 @dataclass(frozen=True)
 class World:
@@ -156,8 +162,7 @@ class World:
         z = np.full(len(xy), w.surface_z)
         inside = points_in_polygon(xy, w.polygon)
         if inside.any():
-            edge = distance_to_polygon_edges(xy[inside], w.polygon)
-            z[inside] = w.surface_z - np.minimum(w.depth, w.shore_slope * edge)
+            z[inside] = w.bottom_z(xy[inside])
         return z
 
     def depth_at(self, q: np.ndarray) -> np.ndarray:

@@ -17,14 +17,14 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .barn_generator import barn_land_world, generated_barn_world
-from ..sim.world import World, world_from_document, WorldError
+from ..sim.world import Water, World, world_from_document, WorldError
 
 FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
             'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing')
 ROBOT_RADIUS = 0.3
 WATER = [[6.0, -30.0], [60.0, -30.0], [60.0, 30.0], [6.0, 30.0]]
-#: The shore of WATER (its x), and the slope and depth of the bottom off it.
-SHORE_X, SHORE_SLOPE, WATER_DEPTH = 6.0, 0.5, 3.0
+#: The slope and depth of the bottom off the shore of WATER.
+SHORE_SLOPE, WATER_DEPTH = 0.5, 3.0
 
 
 def _wall(a, b, z=0.0, step=0.05) -> List[List[float]]:
@@ -113,7 +113,8 @@ def _doc(family: str, seed: int, rng: np.random.Generator) -> Dict:
             radius = float(rng.uniform(0.25, 0.5))
             # a rock may be half sunk in the slope, not buried under it (nothing sees or
             # touches it there, but its surface would count in the clearance)
-            bottom = max(-SHORE_SLOPE * (centre[0] - SHORE_X), -WATER_DEPTH)
+            bottom = float(Water(np.array(WATER), depth=WATER_DEPTH,
+                                 shore_slope=SHORE_SLOPE).bottom_z(centre[:2])[0])
             if centre[2] + radius < bottom + 0.05:
                 centre[2] = float(rng.uniform(bottom + 0.05 - radius, -0.4))
             obstacles.append({'type': 'sphere', 'center': centre, 'radius': radius})
