@@ -11,6 +11,16 @@ SystemExit with a one-line reason.
 Once the node is built, the objects that exist are moved out of the garbage collector's
 reach (``gc.freeze``), so a full collection no longer costs a cycle 10-15 ms.
 
+A node whose loop must never wait on a subscriber (the planner) asks Fast DDS to publish
+asynchronously (``RMW_FASTRTPS_PUBLICATION_MODE``, unless the environment sets it).  By
+default Fast DDS sends in the publishing thread, and a send to a subscriber whose process
+is frozen (SIGSTOP, a debugger, a frozen cgroup) at a moment its shared-memory port's lock
+is held waits out that lock's 1 s timeout: the whole executor stalled with it, the
+steady-clock watchdog included (a planner's stop went out 0.7 s late).  Asynchronous,
+``publish`` hands the message to Fast DDS's sending thread and returns; other middlewares
+ignore the variable.  The nodes that publish large clouds stay synchronous: for them the
+hand-over cost latency.
+
 Two debugging aids that cost nothing while the node runs: ``kill -USR1 <pid>`` prints the
 stack of every thread, and a stop that takes longer than :data:`SLOW_STOP_S` (a DDS
 participant that will not go away) prints them too instead of hanging silently.
@@ -31,6 +41,7 @@ from rclpy.signals import SignalHandlerOptions
 
 SPIN_PERIOD_S = 0.1
 SLOW_STOP_S = 4.0
+PUBLICATION_MODE_ENV = 'RMW_FASTRTPS_PUBLICATION_MODE'
 
 
 class _StopRequest:
@@ -48,9 +59,15 @@ class _StopRequest:
         cls.signal = signum
 
 
-def run(make_node: Callable[[], Node], args=None) -> None:
-    """Initialise rclpy, spin the node until SIGINT/SIGTERM or shutdown, clean up."""
+def run(make_node: Callable[[], Node], args=None, publish_async: bool = False) -> None:
+    """
+    Initialise rclpy, spin the node until SIGINT/SIGTERM or shutdown, clean up.
+
+    ``publish_async``: ask Fast DDS for its asynchronous publication mode (see above).
+    """
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    if publish_async:
+        os.environ.setdefault(PUBLICATION_MODE_ENV, 'ASYNCHRONOUS')
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _StopRequest.handler)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

@@ -771,7 +771,8 @@ class Planner(Node):
 
 def main(args=None) -> None:
     """Entry point of ``ros2 run amphibious_planner planner``."""
-    run(Planner, args)
+    # cmd_vel must not wait on a frozen subscriber (see entry)
+    run(Planner, args, publish_async=True)
 
 
 if __name__ == '__main__':
