@@ -147,3 +147,20 @@ def test_a_single_huge_spike_does_not_switch_the_medium():
     for k in range(1, 40):
         det.update(float(depth_to_pa(0.0)), 2.0 + 0.05 * k)
     assert det.medium == LAND and det.switches == 0
+
+
+def test_spikes_in_the_first_readings_do_not_decide_water_on_land():
+    # Two of the first five readings spike (+50 kPa, 5 m): the first decision waits for a
+    # full median window, so they never reach the low-pass (which would hold a 5 m start
+    # past the debounce).  The same after a jump back of the clock with the medium known.
+    for first in ([1, 0], [0, 1], [1, 1], [1, 0, 1]):
+        det = MediumDetector()
+        seen = []
+        for k in range(40):
+            spike = k < len(first) and first[k]
+            seen.append(det.update(float(depth_to_pa(0.0)) + 5e4 * spike, 0.05 * k))
+        assert WATER not in seen and det.medium == LAND, (first, seen)
+        for k in range(40):
+            spike = k < len(first) and first[k]
+            det.update(float(depth_to_pa(0.0)) + 5e4 * spike, 0.05 * k)   # clock back
+        assert det.medium == LAND and det.switches == 0, first

@@ -5,7 +5,9 @@ First link of the amphibious chain (paper, Figure 6: "before the environment is 
 the robot is in a static state"): pressure -> depth -> running median (spikes) ->
 low-pass (noise) -> hysteresis band -> debounce -> medium.  The median over the last
 ``median_window`` readings removes isolated spikes of any size (a 1 MPa glitch would
-otherwise hold the low-pass past the threshold for longer than the debounce).  Depth is
+otherwise hold the low-pass past the threshold for longer than the debounce); until the
+window is full (start-up, a jump back of the clock) the decision holds and the low-pass
+waits, so a spike among the first readings cannot start it.  Depth is
 (p - p_atm) / (rho g).  The medium is ``unknown`` until the first decision, which needs
 ``debounce_s`` of consistent readings; afterwards it changes only when the filtered depth
 has been past the far threshold of the band for ``debounce_s``, so noise around either
@@ -62,6 +64,7 @@ class MediumDetector:
         self._candidate: Optional[str] = None
         self._candidate_since = 0.0
         self._recent: List[float] = []
+        self._filling = True            # the median window has not been full yet
         self.switches = 0
 
     @property
@@ -99,9 +102,19 @@ class MediumDetector:
         raw = (pressure - p.atmospheric_pressure) / (p.water_density * GRAVITY)
         if self._last_t is not None and t < self._last_t:
             self._recent = []
-        self._recent = (self._recent + [raw])[-max(1, p.median_window):]
+        window = max(1, p.median_window)
+        self._recent = (self._recent + [raw])[-window:]
         raw = sorted(self._recent)[len(self._recent) // 2]
-        if self._depth is None or self._last_t is None or t < self._last_t:
+        if len(self._recent) < window:
+            # Filling the window (start-up, after a jump back): a median of fewer readings
+            # lets a spike through (one of two), and a low-pass started from it would hold
+            # a 5 m spike past the debounce.  The decision waits; the filter starts from
+            # the first full window's median.
+            self._depth, self._last_t, self._candidate = raw, t, None
+            self._filling = True
+            return self._medium
+        if self._filling:
+            self._filling = False
             self._depth = raw
             self._candidate = None
         else:
