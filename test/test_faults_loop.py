@@ -130,7 +130,9 @@ def test_planner_and_dynamics_server_restarts(loop):
                           timeout=20.0)
     t_slow = rec.now()
     ros.spin_for(6.0)
-    after = [c for (t, c, _, _, _) in rec.cmds if t > t_slow + 1.0]
+    # by its event, or (an event the restarted server sent before its publisher matched
+    # the planner's subscription) by the planner's next 1 Hz poll and the reply
+    after = [c for (t, c, _, _, _) in rec.cmds if t > t_slow + 1.5]
     assert after and max(c.linear.x for c in after) <= 0.06 + 1e-9
     assert any(c.linear.x > 0.0 for c in after)
 

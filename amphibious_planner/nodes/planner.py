@@ -206,7 +206,7 @@ class Planner(Node):
         self._medium = 'unknown'
         self._limits: Optional[DynamicLimits] = None
         self._limit_values: Dict[str, float] = {}
-        self._limits_rx: Optional[float] = None
+        self._limits_event = -math.inf     # steady time of the last limit event
         self._last_cycle_t: Optional[float] = None
         self._last_odom_cycle_t: Optional[float] = None
         self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0,
@@ -484,10 +484,14 @@ class Planner(Node):
 
     # ------------------------------------------------------------------ limits
     def _poll_server(self) -> None:
-        """Ask the dynamics server for active.* until it answers (again after loss)."""
-        if self._limits is not None and self._limits_rx is not None and \
-                self._now() - self._limits_rx < 5.0:
-            return
+        """
+        Ask the dynamics server for active.* (every second, from the node-clock timer).
+
+        The parameter events carry every change at once, but one can be missed: a
+        restarted server may set limits before its event publisher is matched to this
+        subscription (seen: a slower set unseen for the 5 s the planner then waited before
+        asking again).  The poll bounds that to one period plus the reply's round trip.
+        """
         if self._pending is not None and not self._pending.done():
             if time.monotonic() - self._pending_since < 3.0:
                 return
@@ -502,12 +506,14 @@ class Planner(Node):
             return
         names = ['active.' + k for k in LIMIT_FIELDS]
         self._pending = self._params_client.call_async(GetParameters.Request(names=names))
-        self._pending_since = time.monotonic()
-        self._pending.add_done_callback(lambda f: self._on_server_values(names, f))
+        asked = self._pending_since = time.monotonic()
+        self._pending.add_done_callback(lambda f: self._on_server_values(names, f, asked))
 
-    def _on_server_values(self, names, future) -> None:
+    def _on_server_values(self, names, future, asked: float) -> None:
         if future.cancelled():
             return                          # unanswered: _poll_server has said so
+        if self._limits_event >= asked:
+            return      # an event came since the question: the answer may be older than it
         try:
             values = [v.double_value for v in future.result().values]
         except Exception as e:  # noqa: B902 - a failed service call is only logged
@@ -523,12 +529,12 @@ class Planner(Node):
                   for p in list(msg.changed_parameters) + list(msg.new_parameters)
                   if p.name.startswith('active.') and p.name[7:] in LIMIT_FIELDS}
         if update:
+            self._limits_event = time.monotonic()
             merged = dict(self._limit_values)
             merged.update(update)
             self._set_limits(merged)
 
     def _set_limits(self, values: Dict[str, float]) -> None:
-        self._limits_rx = self._now()
         if not all(('active.' + k) in values for k in LIMIT_FIELDS):
             return
         limits = DynamicLimits.from_mapping(values, 'active.')
