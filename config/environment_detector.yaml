@@ -14,7 +14,7 @@
     debounce_s: 0.5
     # Time constant of the depth low-pass filter, s. [0 .. 60]
     filter_tau_s: 0.2
-    # Running median over this many readings before the low-pass: removes isolated spikes (1 = off). [1 .. 101]
+    # Running median over this many readings before the low-pass: removes isolated spikes (1 = off). The first decision, and the first after a jump back of the clock, waits until this many readings have come. [1 .. 101]
     median_window: 5
     # No pressure reading for this long raises a WARN (the medium is kept), s. [0.05 .. 60]
     stale_timeout: 1.0

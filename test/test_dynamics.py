@@ -79,12 +79,13 @@ def pressure_at(depth, p=DetectorParams()):
 
 
 def test_unknown_until_first_confident_decision():
+    # the first decision needs a full median window (5 readings) and then debounce_s (0.5)
     d = MediumDetector()
-    assert d.update(pressure_at(0.0), 0.0) == UNKNOWN
-    assert d.update(pressure_at(0.0), 0.3) == UNKNOWN
-    assert d.update(pressure_at(0.0), 0.6) == LAND
+    for t in (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.85):
+        assert d.update(pressure_at(0.0), t) == UNKNOWN, t
+    assert d.update(pressure_at(0.0), 0.95) == LAND
     d = MediumDetector()
-    for k in range(7):
+    for k in range(10):
         m = d.update(pressure_at(1.0), 0.1 * k)
     assert m == WATER and d.switches == 0
 

@@ -301,7 +301,8 @@ DETECTOR_SPECS: Tuple[ParamSpec, ...] = (
     _f('filter_tau_s', 0.2, 0.0, 60.0, 'Time constant of the depth low-pass filter, s.'),
     _i('median_window', 5, 1, 101,
        'Running median over this many readings before the low-pass: removes isolated '
-       'spikes (1 = off).'),
+       'spikes (1 = off). The first decision, and the first after a jump back of the '
+       'clock, waits until this many readings have come.'),
 )
 
 # ------------------------------------------------------- node-only (ROS) parameters
