@@ -129,12 +129,17 @@ def test_planner_and_dynamics_server_restarts(loop):
     assert ros.spin_until(lambda: rec.active.get('max_speed', 1.0) <= 0.06 + 1e-9,
                           timeout=20.0)
     t_slow = rec.now()
-    ros.spin_for(6.0)
-    # by its event, or (an event the restarted server sent before its publisher matched
-    # the planner's subscription) by the planner's next 1 Hz poll and the reply
-    after = [c for (t, c, _, _, _) in rec.cmds if t > t_slow + 1.5]
-    assert after and max(c.linear.x for c in after) <= 0.06 + 1e-9
-    assert any(c.linear.x > 0.0 for c in after)
+    ros.spin_for(8.0)
+    # The planner reads the set by its event or by its next 1 Hz poll (the bound is
+    # test_nodes.py::test_a_limit_event_the_planner_missed_is_read_at_its_next_poll); after
+    # the SIGKILL, Fast DDS may take seconds to connect the new server to the planner.
+    late = [t for (t, c, _, _, _) in rec.cmds if t > t_slow and c.linear.x > 0.06 + 1e-9]
+    obeyed = max(late, default=t_slow)
+    assert obeyed - t_slow <= 5.0, \
+        ([(round(t, 2), c.linear.x) for (t, c, _, _, _) in rec.cmds if t > t_slow - 1.0][:60],
+         round(t_slow, 2), procs.tail('planner', 40), procs.tail('dynamics_server', 20))
+    after = [c for (t, c, _, _, _) in rec.cmds if t > obeyed]
+    assert any(c.linear.x > 0.0 for c in after)         # obeying it, and driving on
 
     # planner killed (SIGKILL: no DDS goodbye).  The restarted planner gets the latched
     # medium, the limits, a goal and data, and tracks.  (What it cannot help: Fast DDS may

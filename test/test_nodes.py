@@ -2,6 +2,7 @@
 
 import math
 import subprocess
+import time
 
 from amphibious_planner.core.medium_detector import DetectorParams
 from amphibious_planner.core.medium_detector import GRAVITY
@@ -661,3 +662,25 @@ def test_the_monitor_judges_reached_on_the_truth_around_the_report():
             m.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_limit_event_the_planner_missed_is_read_at_its_next_poll(ros):
+    # A restarted server may announce a set before its event publisher has matched the
+    # planner's subscription.  Here the planner hears no events at all (its subscription
+    # is gone): the 1 Hz poll must still bring the slower set within about a second.
+    srv = ros.add(DynamicsServer(context=ros.context))
+    plan = ros.add(Planner(context=ros.context))
+    _, _, _, _, _, medium = _stand_in_stack(ros)
+    medium.publish(String(data='land'))
+    assert ros.spin_until(lambda: plan._limits is not None and
+                          srv.get_parameter('active.medium').value == 'land', timeout=10.0)
+    assert plan._limits.max_speed > 0.1
+    for sub in [s for s in plan.subscriptions if s.topic_name == '/parameter_events']:
+        plan.destroy_subscription(sub)
+    result = srv.set_parameters([Parameter('land.max_speed', Parameter.Type.DOUBLE, 0.06)])
+    assert all(r.successful for r in result)
+    assert ros.spin_until(lambda: srv.get_parameter('active.max_speed').value <= 0.06 + 1e-9,
+                          timeout=5.0)
+    t0 = time.monotonic()
+    assert ros.spin_until(lambda: plan._limits.max_speed <= 0.06 + 1e-9, timeout=6.0)
+    assert time.monotonic() - t0 <= 1.5
