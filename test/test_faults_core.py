@@ -11,6 +11,7 @@ from amphibious_planner.core.medium_detector import GRAVITY
 from amphibious_planner.sim.loop import simulate, SimulationSettings
 from amphibious_planner.sim.world import parse_world
 import numpy as np
+import pytest
 import yaml
 
 
@@ -164,3 +165,15 @@ def test_spikes_in_the_first_readings_do_not_decide_water_on_land():
             spike = k < len(first) and first[k]
             det.update(float(depth_to_pa(0.0)) + 5e4 * spike, 0.05 * k)   # clock back
         assert det.medium == LAND and det.switches == 0, first
+
+
+def test_a_jump_back_of_the_clock_restarts_the_filter_whatever_the_median_window():
+    # with median_window 1 the window is full at once: the filter must still start afresh
+    # at a jump back (a negative interval would drive the low-pass to -1e221)
+    p = DetectorParams(median_window=1)
+    det = MediumDetector(p)
+    for k in range(20):
+        det.update(float(depth_to_pa(0.0, p)), 100.0 + 0.1 * k)
+    assert det.medium == LAND
+    det.update(float(depth_to_pa(1.0, p)), 0.0)
+    assert det.depth == pytest.approx(1.0) and det.medium == LAND

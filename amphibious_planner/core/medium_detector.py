@@ -64,7 +64,7 @@ class MediumDetector:
         self._candidate: Optional[str] = None
         self._candidate_since = 0.0
         self._recent: List[float] = []
-        self._filling = True            # the median window has not been full yet
+        self._filling = True            # the filter starts at the next full window
         self.switches = 0
 
     @property
@@ -101,7 +101,8 @@ class MediumDetector:
             return self._medium
         raw = (pressure - p.atmospheric_pressure) / (p.water_density * GRAVITY)
         if self._last_t is not None and t < self._last_t:
-            self._recent = []
+            self._recent = []           # a jump back: the window and the filter start afresh
+            self._filling = True
         window = max(1, p.median_window)
         self._recent = (self._recent + [raw])[-window:]
         raw = sorted(self._recent)[len(self._recent) // 2]
@@ -111,7 +112,7 @@ class MediumDetector:
             # a 5 m spike past the debounce.  The decision waits; the filter starts from
             # the first full window's median.
             self._depth, self._last_t, self._candidate = raw, t, None
-            self._filling = True
+            self._filling = True        # (also after a retune that widened the window)
             return self._medium
         if self._filling:
             self._filling = False
