@@ -15,8 +15,8 @@ A node whose loop must never wait on a subscriber (the planner) asks Fast DDS to
 asynchronously (``RMW_FASTRTPS_PUBLICATION_MODE``, unless the environment sets it).  By
 default Fast DDS sends in the publishing thread, and a send to a subscriber whose process
 is frozen (SIGSTOP, a debugger, a frozen cgroup) at a moment its shared-memory port's lock
-is held waits out that lock's 1 s timeout: the whole executor stalled with it, the
-steady-clock watchdog included (a planner's stop went out 0.7 s late).  Asynchronous,
+is held waits out that lock's 1 s timeout, and the whole executor with it, the
+steady-clock watchdog included (a stop published up to 1 s late).  Asynchronous,
 ``publish`` hands the message to Fast DDS's sending thread and returns; other middlewares
 ignore the variable.  The nodes that publish large clouds stay synchronous: for them the
 hand-over cost latency.

@@ -489,8 +489,8 @@ class Planner(Node):
 
         The parameter events carry every change at once, but one can be missed: a
         restarted server may set limits before its event publisher is matched to this
-        subscription (seen: a slower set unseen for the 5 s the planner then waited before
-        asking again).  The poll bounds that to one period plus the reply's round trip.
+        subscription.  The poll bounds how long a missed set goes unseen to one period
+        plus the reply's round trip.
         """
         if self._pending is not None and not self._pending.done():
             if time.monotonic() - self._pending_since < 3.0:
