@@ -246,15 +246,13 @@ def _slope_with_boulder(rng, x_far: float):
         (np.einsum('ij,ij->i', rock - centre, sensor - rock) > 0.0)
     rock = rock[seen]
     pts = np.vstack([bottom, rock]) + rng.normal(0.0, 0.01, (len(bottom) + len(rock), 3))
-    high = np.r_[np.zeros(len(bottom), bool),
-                 rock[:, 2] > -0.5 * (rock[:, 0] - 6.0) + TP.floor_band + 0.05]
-    return pts, sensor, len(bottom), high
+    return pts, sensor, len(bottom)
 
 
 def test_a_boulder_half_sunk_in_the_slope_is_an_obstacle_not_floor(params):
     # at 25 cm columns the boulder's top and flanks are gentle enough to join the floor's
     # patch; it rises 0.4 m above the plane of the slope around it
-    pts, sensor, n_bottom, _ = _slope_with_boulder(np.random.default_rng(2), 10.0)
+    pts, sensor, n_bottom = _slope_with_boulder(np.random.default_rng(2), 10.0)
     terrain, _, _ = floor_points(pts, TP, sensor)
     top = np.r_[np.zeros(n_bottom, bool), np.ones(len(pts) - n_bottom, bool)] & \
         (pts[:, 2] > -0.5 * (pts[:, 0] - 6.0) + 2.0 * TP.floor_band)
