@@ -136,8 +136,8 @@ def test_rollouts_carried_by_the_current_keep_clear_of_what_lies_downstream():
     still = _plan(None, wall)
     straight = int(np.argmin(np.abs(res.commands[:, 1]) + np.abs(res.commands[:, 2]) -
                              res.commands[:, 0]))
-    assert still.clearance[straight] > 0.2
-    assert res.clearance[straight] < still.clearance[straight] - 0.1
+    assert still.terms['clearance'][straight] > 0.2
+    assert res.terms['clearance'][straight] < still.terms['clearance'][straight] - 0.1
 
 
 def test_zero_drift_is_the_same_plan_as_none():

@@ -1,16 +1,31 @@
 """Dynamic window properties: V_m ∩ V_a ∩ V_d, braking safety, exact clearance flags."""
 
 from amphibious_planner.core.clearance import rollout_clearance
-from amphibious_planner.core.dynamic_window import (_beyond_reach, DwaParams,
-                                                    dynamic_window, plan_window,
-                                                    reference_speed, RobotState, rollout,
-                                                    rollout_axes, sample_axes,
+from amphibious_planner.core.critics import reference_speed
+from amphibious_planner.core.dynamic_window import (_profiles, _yaws, DwaParams,
+                                                    dynamic_window, plan_window, RobotState,
+                                                    rollout_axes, rollout_reach, sample_axes,
                                                     sample_window)
 from amphibious_planner.core.dynamics import DynamicLimits
+from amphibious_planner.core.frames import wrap_angle
 from amphibious_planner.core.obstacles import ObstacleSet
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
+
+
+def rollout(state, commands, horizon_s, dt, limits=None):
+    """Eq. 19 candidate by candidate: the reference rollout_axes must agree with."""
+    steps = max(1, int(round(horizon_s / dt)))
+    v, w, vz = _profiles(state, commands[:, 0], commands[:, 1], commands[:, 2], steps, dt,
+                         limits)
+    yaw, heading = _yaws(state, w, dt)
+    pos = np.empty((len(commands), steps, 3))
+    pos[:, :, 0] = state.position[0] + np.cumsum(v * dt * np.cos(heading), axis=1)
+    pos[:, :, 1] = state.position[1] + np.cumsum(v * dt * np.sin(heading), axis=1)
+    pos[:, :, 2] = state.position[2] + np.cumsum(vz * dt, axis=1)
+    return pos, yaw
+
 
 DT = 0.1
 FAST = DwaParams(v_samples=7, w_samples=7, v_samples_3d=5, w_samples_3d=5, vz_samples=3,
@@ -151,19 +166,18 @@ def test_rollout_per_axis_is_the_same_numbers_as_per_candidate(state, limits, pl
     assert np.array_equal(pos, pos_a) and np.array_equal(yaw, yaw_a)
 
 
-@given(state_st(), limits_st, st.booleans(), st.floats(0.0, 2.0), st.floats(-np.pi, np.pi),
-       st.floats(0.01, 0.5))
+@given(state_st(), limits_st, st.booleans())
 @settings(max_examples=300, deadline=None)
-def test_beyond_reach_never_hides_an_arrival(state, limits, planar, dist, bearing, radius):
+def test_no_rollout_point_lies_beyond_the_reach_the_heading_critic_skips_by(
+        state, limits, planar):
     win = dynamic_window(state, limits, DT, planar)
     axes = sample_axes(win, FAST, planar)
     pos, _ = rollout_axes(state, axes, 2.0, 0.1, limits)
-    target = np.array([dist * np.cos(bearing), dist * np.sin(bearing), 0.3 * dist])
-    diff = pos - target
-    if planar:
-        diff = diff[:, :, :2]
-    if _beyond_reach(state, axes, target, planar, 2.0, radius):
-        assert np.linalg.norm(diff, axis=2).min() > radius
+    reach = rollout_reach(state, axes, planar, 2.0)
+    off = pos - state.position
+    if planar:      # the plan on land is flat (plan_window drops a measured heave)
+        off = off[:, :, :2]
+    assert np.linalg.norm(off, axis=2).max() <= reach + 1e-9
 
 
 def test_rollout_ramps_speed_under_acceleration_limit():
@@ -253,7 +267,7 @@ def _turn_with_stiction(params, steps=300):
         command = res.command
         w = float(command[1]) if abs(command[1]) >= 0.05 else 0.0   # static friction
         yaw += w * DT
-    return abs((np.arctan2(0.05, -0.6) - yaw + np.pi) % (2.0 * np.pi) - np.pi)
+    return abs(wrap_angle(np.arctan2(0.05, -0.6) - yaw))
 
 
 def test_a_window_from_the_last_command_turns_a_robot_whose_fins_stick():

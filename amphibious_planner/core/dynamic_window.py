@@ -10,8 +10,9 @@ Flow of one call to :func:`plan_window`:
 4. exact collision flags and clearances of every rollout point (:mod:`clearance`);
 5. V_d (eq. 22): a candidate is admissible only if it can brake to a stop within the
    free path before its first collision, v^2/(2 b) <= dist(v, omega);
-6. the evaluation G = a*heading + b*dist + c*velocity (eq. 23), each term a separate
-   function over all candidates and normalised over the admissible set (Fox 1997).
+6. the evaluation G = a*heading + b*dist + c*velocity (eq. 23) by the critics of
+   :mod:`critics`, each term normalised over the admissible set (Fox 1997); inside the
+   safety margin the escape critics instead.
 
 Eq. 19 as printed has a slip in its y line ("v y_{t-dt} + dt cos beta"); the model used
 is the unicycle with heave that eq. 19 describes: x += v dt cos(theta), y += v dt sin(theta),
@@ -22,12 +23,15 @@ into contact, so only the translational braking bound is imposed (documented in 
 
 from dataclasses import dataclass, replace
 import math
-from typing import Optional
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .clearance import rollout_clearance
+from .critics import (Critic, escape_critics, ESCAPE_STEP, moved_distance,
+                      standard_critics, Trajectories)
 from .dynamics import DynamicLimits
+from .frames import wrap_angle
 from .obstacles import ObstacleSet
 
 
@@ -89,7 +93,9 @@ class WindowResult:
     Everything one dynamic-window evaluation produced (for commands, debugging, markers).
 
     ``command`` is (3,) [v, omega, v_z]; ``index`` the chosen candidate or -1 when no
-    candidate was admissible (then ``command`` brakes).  Arrays are per candidate (K,).
+    candidate was admissible (then ``command`` brakes).  Arrays are per candidate (K,);
+    ``terms`` holds each critic's raw scores by its name, ``critics`` names the set that
+    scored (``eq23`` or ``escape``: :mod:`critics`).
     """
 
     command: np.ndarray
@@ -100,10 +106,9 @@ class WindowResult:
     yaws: np.ndarray
     admissible: np.ndarray
     scores: np.ndarray
-    heading: np.ndarray
-    clearance: np.ndarray
-    velocity: np.ndarray
+    terms: Dict[str, np.ndarray]
     free_distance: np.ndarray
+    critics: str
 
 
 # ----------------------------------------------------------------------------- window
@@ -221,29 +226,6 @@ def _yaws(state: RobotState, w: np.ndarray, dt: float):
     return yaw, heading
 
 
-def rollout(state: RobotState, commands: np.ndarray, horizon_s: float, dt: float,
-            limits: Optional[DynamicLimits] = None):
-    """
-    Eq. 19 for every candidate over the horizon.
-
-    With ``limits`` the velocities ramp from the current ones to each candidate at the
-    acceleration / braking limits (as a real robot does, and as the fish model does);
-    without, the candidate is held from the first step (textbook DWA).
-
-    :param commands: (K, 3) [v, omega, v_z].
-    :return: (positions (K, T, 3) metres, yaws (K, T) rad) at t = dt, 2 dt, ..., T dt.
-    """
-    steps = max(1, int(round(horizon_s / dt)))
-    v, w, vz = _profiles(state, commands[:, 0], commands[:, 1], commands[:, 2], steps, dt,
-                         limits)
-    yaw, heading = _yaws(state, w, dt)
-    pos = np.empty((len(commands), steps, 3))
-    pos[:, :, 0] = state.position[0] + np.cumsum(v * dt * np.cos(heading), axis=1)
-    pos[:, :, 1] = state.position[1] + np.cumsum(v * dt * np.sin(heading), axis=1)
-    pos[:, :, 2] = state.position[2] + np.cumsum(vz * dt, axis=1)
-    return pos, yaw
-
-
 def rollout_axes(state: RobotState, axes: tuple, horizon_s: float, dt: float,
                  limits: Optional[DynamicLimits] = None):
     """
@@ -251,9 +233,12 @@ def rollout_axes(state: RobotState, axes: tuple, horizon_s: float, dt: float,
 
     The surge profile depends on v alone, yaw on omega alone, depth on v_z alone, and x, y
     on (v, omega): each is computed once per distinct value (water, 10 x 11 x 5: 110
-    instead of 550 horizontal tracks) and broadcast.  Element for element the same
-    arithmetic as :func:`rollout` on :func:`sample_window`'s candidates, so the same
-    numbers, in that order.
+    instead of 550 horizontal tracks) and broadcast.  With ``limits`` the velocities ramp
+    from the current ones to each candidate at the acceleration / braking limits (as a
+    real robot does); without, the candidate is held from the first step (textbook DWA).
+
+    :return: (positions (K, T, 3) metres, yaws (K, T) rad) at t = dt, 2 dt, ..., T dt, the
+        candidates in :func:`sample_window`'s order.
     """
     vs, ws, vzs = (np.asarray(a, dtype=float) for a in axes)
     steps = max(1, int(round(horizon_s / dt)))
@@ -294,96 +279,7 @@ def follow_floor(positions: np.ndarray, floor, offset: float, shared: int = 1) -
     positions[:, :, 2] = z + lift
 
 
-#: Least forward speed the 3-D heading term credits a candidate with, m/s (see there).
-HEADING_SURGE_FLOOR = 0.05
-
-
-# ----------------------------------------------------------------------------- terms
-def heading_term(positions: np.ndarray, yaws: np.ndarray, commands: np.ndarray,
-                 target: np.ndarray, planar: bool, arrive_radius: float,
-                 drift: Optional[np.ndarray] = None) -> np.ndarray:
-    """
-    Score heading(v, omega): 1 - angle/pi, the angle between the motion and the target.
-
-    The angle is between the final direction of motion and the bearing from the
-    rollout's end to the heading target.  Under water with a ``drift`` (the estimated
-    current, (3,) m/s) the direction of motion is over the ground: the candidate's own
-    velocity plus the drift, so that a fish crabbing into a cross-current is credited
-    with where it goes, not where it points.  A rollout that passes within
-    ``arrive_radius`` of the target scores 1 (it arrives; no bearing is needed); with 0
-    none does.
-
-    :return: (K,) in [0, 1].
-    """
-    end = positions[:, -1, :]
-    to_t = target[None, :] - end
-    cy, sy = np.cos(yaws[:, -1]), np.sin(yaws[:, -1])
-    if planar:
-        to_t = to_t[:, :2]
-        d = np.stack([cy, sy], axis=1)
-    else:
-        # a fish that barely surges (turning on the spot while it rises or sinks) heads
-        # where its nose points: the horizontal part takes at least HEADING_SURGE_FLOOR,
-        # or a turn on the spot with a trace of heave would score by the heave alone
-        v = np.maximum(commands[:, 0], HEADING_SURGE_FLOOR)
-        vz = commands[:, 2]
-        d = np.stack([cy * v, sy * v, vz], axis=1)
-        if drift is not None:
-            d += drift[None, :]
-    n_t = np.linalg.norm(to_t, axis=1)
-    n_d = np.linalg.norm(d, axis=1)
-    cos = np.einsum('ij,ij->i', d, to_t) / np.maximum(n_t * n_d, 1e-12)
-    score = 1.0 - np.arccos(np.clip(cos, -1.0, 1.0)) / np.pi
-    arrived = n_t < 1e-9
-    if arrive_radius > 0.0:
-        diff = positions - target[None, None, :]
-        if planar:
-            diff = diff[:, :, :2]
-        arrived |= np.min(np.einsum('ktj,ktj->kt', diff, diff), axis=1) <= arrive_radius ** 2
-    return np.where(arrived, 1.0, score)
-
-
-def clearance_term(clearance: np.ndarray) -> np.ndarray:
-    """Score dist(v, omega): the smallest clearance along each rollout, >= 0; (K,) metres."""
-    return np.maximum(clearance.min(axis=1), 0.0)
-
-
-def reference_speed(state: RobotState, target: np.ndarray, limits: DynamicLimits,
-                    planar: bool) -> float:
-    """
-    Return the fastest surge from which the robot can still make it onto the target.
-
-    Two geometric limits (without them a DWA that rewards top speed orbits the goal):
-    turning, a circle of radius v/omega_max must fit the turn, R <= d / (2 sin phi), phi
-    the bearing error; and, under water, the glide slope, the horizontal distance must
-    not run out before the depth error is closed at the maximum heave speed.
-
-    :return: m/s, in [0, max_speed].
-    """
-    to_t = target - state.position
-    d_h = float(np.hypot(to_t[0], to_t[1]))
-    bearing = np.arctan2(to_t[1], to_t[0])
-    phi = abs((bearing - state.yaw + np.pi) % (2.0 * np.pi) - np.pi)
-    v_ref = limits.max_speed
-    sin_phi = np.sin(min(phi, 0.5 * np.pi))
-    if sin_phi > 1e-6:
-        v_ref = min(v_ref, limits.max_yaw_rate * d_h / (2.0 * sin_phi))
-    if not planar and limits.max_heave_speed > 0.0 and abs(to_t[2]) > 1e-6:
-        v_ref = min(v_ref, limits.max_heave_speed * d_h / abs(to_t[2]))
-    return float(max(0.0, v_ref))
-
-
-def velocity_term(commands: np.ndarray, limits: DynamicLimits,
-                  v_ref: float) -> np.ndarray:
-    """
-    Score velocity(v, omega): closeness of the surge to the reference speed; (K,) in [0, 1].
-
-    With ``v_ref`` = max_speed this is Fox's v / v_max.
-    """
-    top = max(limits.max_speed, 1e-9)
-    return np.clip(1.0 - np.abs(commands[:, 0] - v_ref) / top, 0.0, 1.0)
-
-
+# ----------------------------------------------------------------------------- V_d
 def free_distance(collision: np.ndarray, commands: np.ndarray, dt: float) -> np.ndarray:
     """
     Path length each rollout covers before its first colliding point (inf if none).
@@ -406,18 +302,13 @@ def braking_admissible(commands: np.ndarray, free: np.ndarray,
     return stop <= free
 
 
-def normalise(term: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Divide a term by its sum over the admissible candidates (Fox 1997)."""
-    total = float(term[mask].sum()) if mask.any() else 0.0
-    return term / total if total > 1e-12 else np.zeros_like(term)
-
-
 # ----------------------------------------------------------------------------- choice
 def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
                 target: np.ndarray, params: DwaParams, dt: float, radius: float,
                 planar: bool, arrive_radius: float = 0.0, floor=None,
                 floor_offset: float = 0.0, drift: Optional[np.ndarray] = None,
-                last_command: Optional[np.ndarray] = None) -> WindowResult:
+                last_command: Optional[np.ndarray] = None,
+                extra_critics: Sequence[Tuple[float, Critic]] = ()) -> WindowResult:
     """
     Choose the command for one control period.
 
@@ -437,6 +328,8 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     :param last_command: the command of the cycle before, or None: with
         ``dwa.window_from_command`` the window also spans what it reaches
         (:func:`dynamic_window`).
+    :param extra_critics: (weight, critic) pairs scored after eq. 23's, in both critic
+        sets (:mod:`critics`); a critic that rejects a candidate makes it inadmissible.
     """
     if planar and state.vz != 0.0:
         # The plan on land is flat: a measured vertical speed (the body bobbing on its
@@ -458,39 +351,29 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
     if floor is not None and not planar:
         follow_floor(positions, floor, floor_offset, shared=len(axes[2]))
     res = params.grid_resolution_2d if planar else params.grid_resolution_3d
-    # Inside the margin already (noise, a moving obstacle, a lagging robot): "escape
-    # mode".  Nothing may get closer than now, and a candidate must end farther away than
-    # now or be a turn on the spot; otherwise the threshold would ratchet down with every
-    # millimetre the real robot drifts from its rollout.
+    # Inside the margin already (noise, a moving obstacle, a lagging robot): escape mode
+    # (critics.EscapeCritic); nothing may get closer than now.
     here = float(obstacles.distance(state.position[None])[0]) - radius
     escape = here < params.safety_margin
-    margin = here - 1e-3 if escape else params.safety_margin
+    margin = here - ESCAPE_STEP if escape else params.safety_margin
     rc = rollout_clearance(positions, obstacles, radius, res, margin,
                            params.clearance_cap, planar, params.exact_clearance)
     free = free_distance(rc.collision, commands, params.rollout_dt)
     admissible = braking_admissible(commands, free, limits)
+    traj = Trajectories(commands, positions, yaws, rc.clearance, state, target, limits,
+                        planar, rollout_reach(state, axes, planar,
+                                              positions.shape[1] * params.rollout_dt, drift),
+                        drift)
+    critics = escape_critics(params, here, arrive_radius, extra_critics) if escape \
+        else standard_critics(params, arrive_radius, extra_critics)
+    allowed = critics.admit(traj)
+    if allowed is not None:
+        admissible &= allowed
     spot = None
-    if escape:
-        moved = np.linalg.norm(positions[:, -1, :] - state.position[None, :], axis=1)
-        admissible &= (rc.clearance[:, -1] > here + 1e-3) | (moved < 1e-3)
-        if admissible.any() and (moved[admissible] < 1e-3).all():
-            spot = _turn_to_escape(state, yaws, admissible, obstacles, radius)
-
-    if arrive_radius > 0.0 and _beyond_reach(state, axes, target, planar,
-                                             positions.shape[1] * params.rollout_dt,
-                                             arrive_radius, drift):
-        arrive_radius = 0.0         # no rollout can come that close: skip the (K, T) test
-    heading = heading_term(positions, yaws, commands, target, planar, arrive_radius, drift)
-    dist = clearance_term(rc.clearance)
-    vel = velocity_term(commands, limits, reference_speed(state, target, limits, planar))
-    scores = (params.heading_weight * normalise(heading, admissible)
-              + params.distance_weight * normalise(dist, admissible)
-              + params.velocity_weight * normalise(vel, admissible))
-    if escape:
-        # Get out first: an unmodelled disturbance (current, buoyancy, a lagging robot)
-        # smaller than the robot's authority cannot then hold it inside the margin.
-        scores = rc.clearance[:, -1] + 1e-3 * scores
-    scores = np.where(admissible, scores, -np.inf)
+    if escape and admissible.any() and (moved_distance(traj)[admissible] < ESCAPE_STEP).all():
+        spot = _turn_to_escape(state, yaws, admissible, obstacles, radius)
+    terms: Dict[str, np.ndarray] = {}
+    scores = np.where(admissible, critics.score(traj, admissible, terms), -np.inf)
 
     if spot is not None:
         index = spot
@@ -502,13 +385,13 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         index = -1
         command = braking_command(state, window, target, planar)
     return WindowResult(command, index, window, commands, positions, yaws, admissible,
-                        scores, heading, dist, vel, free)
+                        scores, terms, free, critics.name)
 
 
-def _beyond_reach(state: RobotState, axes: tuple, target: np.ndarray, planar: bool,
-                  duration: float, radius: float, drift: Optional[np.ndarray] = None) -> bool:
+def rollout_reach(state: RobotState, axes: tuple, planar: bool, duration: float,
+                  drift: Optional[np.ndarray] = None) -> float:
     """
-    Tell whether every rollout stays farther than ``radius`` from ``target``.
+    Return a bound on how far any rollout point lies from the start, m.
 
     A ramped speed lies between the current one and the candidate's, so no rollout point
     is farther from the start than ``duration`` times the largest of them (plus the
@@ -517,9 +400,7 @@ def _beyond_reach(state: RobotState, axes: tuple, target: np.ndarray, planar: bo
     v = max(abs(state.v), float(np.abs(axes[0]).max()))
     vz = 0.0 if planar else max(abs(state.vz), float(np.abs(axes[2]).max()))
     carried = 0.0 if drift is None else float(np.linalg.norm(drift))
-    d = np.asarray(target, float) - state.position
-    gap = float(np.hypot(d[0], d[1]) if planar else np.linalg.norm(d))
-    return gap > radius + duration * (math.hypot(v, vz) + carried) + 1e-9
+    return duration * (math.hypot(v, vz) + carried)
 
 
 def _turn_to_escape(state: RobotState, yaws: np.ndarray, admissible: np.ndarray,
@@ -538,7 +419,7 @@ def _turn_to_escape(state: RobotState, yaws: np.ndarray, admissible: np.ndarray,
     probe[:, 0] += 0.1 * np.cos(ang)
     probe[:, 1] += 0.1 * np.sin(ang)
     out = float(ang[int(np.argmax(obstacles.distance(probe)))])
-    err = np.abs((out - yaws[:, -1] + np.pi) % (2.0 * np.pi) - np.pi)
+    err = np.abs(wrap_angle(out - yaws[:, -1]))
     return int(np.argmin(np.where(admissible, err, np.inf)))
 
 
@@ -551,7 +432,7 @@ def braking_command(state: RobotState, window: Window, target: np.ndarray,
     """
     v = window.v[0] if window.v[0] >= 0.0 else min(0.0, window.v[1])
     bearing = np.arctan2(target[1] - state.position[1], target[0] - state.position[0])
-    err = (bearing - state.yaw + np.pi) % (2.0 * np.pi) - np.pi
+    err = wrap_angle(bearing - state.yaw)
     w = window.w[1] if err > 0.0 else window.w[0]
     vz = 0.0 if planar else float(np.clip(0.0, window.vz[0], window.vz[1]))
     return np.array([v, float(w), vz])

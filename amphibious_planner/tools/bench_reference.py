@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from ..core.dynamic_window import (DwaParams, dynamic_window, HEADING_SURGE_FLOOR, reference_speed,
-                                   RobotState, sample_window)
+from ..core.critics import HEADING_SURGE_FLOOR, reference_speed
+from ..core.dynamic_window import DwaParams, dynamic_window, RobotState, sample_window
 from ..core.dynamics import DynamicLimits
 
 
