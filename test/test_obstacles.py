@@ -56,15 +56,15 @@ def test_separate_obstacles_stay_separate_and_touching_cells_merge():
 
 def test_voxel_reduce_keeps_one_point_per_voxel_at_the_mean():
     pts = np.array([[0.01, 0.01, 0.0], [0.03, 0.03, 0.0], [0.21, 0.0, 0.0]])
-    red, counts = voxel_reduce(pts, 0.05)
-    assert len(red) == 2 and sorted(counts.tolist()) == [1, 2]
+    red = voxel_reduce(pts, 0.05)
+    assert len(red) == 2
     assert np.any(np.all(np.isclose(red, [0.02, 0.02, 0.0]), axis=1))
+    assert np.any(np.all(np.isclose(red, [0.21, 0.0, 0.0]), axis=1))
 
 
 def test_crop_and_nonfinite_points():
     pts = np.vstack([wall(0.05), [[np.nan, 0, 0], [np.inf, 1, 1], [50.0, 0.0, 0.0]]])
     obs = ObstacleSet(pts, 0.05, 0.15, center=np.zeros(3), crop_radius=3.0)
-    assert obs.raw_count == len(pts)
     assert np.all(np.isfinite(obs.points)) and np.all(np.linalg.norm(obs.points, axis=1) <= 3)
     assert len(ObstacleSet(pts, 0.05, 0.15)) == len(ObstacleSet(pts[:-3], 0.05, 0.15)) + 1
     land = ObstacleSet(np.array([[1.0, 0, 0.4], [1.0, 0, 0.9], [np.nan, 0, 0]]), 0.05, 0.15,

@@ -1,7 +1,8 @@
 """Closed loops offline: the paper's cases, the amphibious demo, the fish model."""
 
+from amphibious_planner.core.dynamic_window import RobotState
 from amphibious_planner.core.dynamics import DynamicLimits
-from amphibious_planner.sim.kinematic import FishModel, FishState
+from amphibious_planner.sim.kinematic import FishModel
 from amphibious_planner.sim.loop import simulate, SimulationSettings
 from amphibious_planner.sim.perception import SimulatedSensor
 from amphibious_planner.sim.world import load_world, parse_world
@@ -118,7 +119,7 @@ def test_fish_model_respects_true_medium_limits_and_stays_finite():
     w = parse_world(WATER_TO_LAND, 'w.yaml')
     limits = {m: DynamicLimits.for_medium(m) for m in ('land', 'water')}
     fish = FishModel(w, limits)
-    s = FishState(np.array([2.0, -3.0, 0.0]), 0.0)
+    s = RobotState(np.array([2.0, -3.0, 0.0]), 0.0)
     for _ in range(100):
         s = fish.step(s, np.array([5.0, 3.0, 1.0]), 0.1)      # way beyond the limits
         assert 0 <= s.v <= limits['land'].max_speed + 1e-12
@@ -126,7 +127,7 @@ def test_fish_model_respects_true_medium_limits_and_stays_finite():
     s = fish.step(s, np.array([np.nan, np.inf, -np.inf]), 0.1)
     assert np.all(np.isfinite(s.position)) and np.isfinite(s.v)
     # acceleration limit: from rest, one step gains at most max_accel * dt
-    s0 = FishState(np.array([2.0, -3.0, 0.0]), 0.0)
+    s0 = RobotState(np.array([2.0, -3.0, 0.0]), 0.0)
     s1 = fish.step(s0, np.array([0.13, 0.0, 0.0]), 0.1)
     assert s1.v <= limits['land'].max_accel * 0.1 + 1e-12
 

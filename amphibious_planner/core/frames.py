@@ -15,6 +15,11 @@ from typing import Dict, Iterable
 import numpy as np
 
 
+def wrap_angle(angle):
+    """Wrap an angle (a float or an array), rad, into [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
 @dataclass(frozen=True)
 class Transform:
     """``p_parent = rotation @ p_child + translation``: rotation (3, 3), translation (3,) m."""

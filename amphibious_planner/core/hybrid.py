@@ -84,6 +84,19 @@ class PlannerConfig:
         return (max(self.apf.rho0, reach + self.dwa.clearance_cap) + self.robot_radius
                 + 2.0 * self.voxel_size)
 
+    def obstacle_set(self, cloud: np.ndarray, centre: np.ndarray, radius: float,
+                     planar: bool) -> ObstacleSet:
+        """
+        Return the planner's view of ``cloud`` within ``radius`` of ``centre``.
+
+        Voxelised at ``voxel_size``, grouped at ``apf.obstacle_merge_distance``; on land
+        (``planar``) the points within ``land_height_band`` of the centre's height,
+        flattened onto it.
+        """
+        return ObstacleSet(cloud, self.voxel_size, self.apf.obstacle_merge_distance,
+                           center=centre, crop_radius=radius,
+                           plane_band=self.land_height_band if planar else None)
+
 
 @dataclass
 class PreparedObstacles:
@@ -284,14 +297,12 @@ class HybridPlanner:
         changes.
         """
         cfg = self.config
-        band = cfg.land_height_band if planar else None
         if remembered is None:
             remembered = self._remembered(self._seen_cells(cloud, centre, planar), centre,
                                           radius, planar)
         if len(remembered):
             cloud = np.concatenate([cloud, remembered])
-        return ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                           center=centre, crop_radius=radius, plane_band=band)
+        return cfg.obstacle_set(cloud, centre, radius, planar)
 
     def _seen_cells(self, cloud: np.ndarray, centre: np.ndarray,
                     planar: bool) -> Optional[np.ndarray]:

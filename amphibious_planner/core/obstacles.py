@@ -65,17 +65,17 @@ def voxel_reduce(points: np.ndarray, voxel: float):
     Reduce points to one per voxel (the mean of that voxel's points).
 
     :param points: (N, 3) float64, finite.
-    :return: (reduced (M, 3), counts (M,)).
+    :return: (M, 3), one point per occupied voxel.
     """
     if len(points) == 0:
-        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 3))
     cells = np.floor(points / voxel).astype(np.int64)
     codes, _, _ = _encode(cells)
     _, inverse, counts = np.unique(codes, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     reduced = np.stack([np.bincount(inverse, weights=points[:, k]) for k in range(3)],
                        axis=1) / counts[:, None]
-    return reduced, counts
+    return reduced
 
 
 def group_obstacles(points: np.ndarray, cell: float) -> np.ndarray:
@@ -178,13 +178,12 @@ class ObstacleSet:
                  merge_distance: float = 0.3, center: Optional[np.ndarray] = None,
                  crop_radius: Optional[float] = None, plane_band: Optional[float] = None):
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        self.raw_count = len(pts)
         self.voxel_size = float(voxel_size)
         if center is not None and crop_radius is not None and len(pts):
             pts = _crop(pts, np.asarray(center, float), float(crop_radius), plane_band)
         else:
             pts = pts[rows_all(np.isfinite(pts))]
-        self.points, self.counts = voxel_reduce(pts, voxel_size)
+        self.points = voxel_reduce(pts, voxel_size)
         self.labels = group_obstacles(self.points, merge_distance)
         self.obstacle_count = int(self.labels.max()) + 1 if len(self.labels) else 0
         self.tree = kd_tree(self.points) if len(self.points) else None

@@ -21,7 +21,9 @@ import numpy as np
 
 from .plant import Truth, yaw_matrix
 from .world import World
+from ..core.dynamic_window import RobotState
 from ..core.dynamics import DynamicLimits
+from ..core.frames import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -39,21 +41,6 @@ class FishParams:
     velocity_noise_std: float = 0.0
 
 
-@dataclass
-class FishState:
-    """Pose (world frame) and body velocity."""
-
-    position: np.ndarray
-    yaw: float
-    v: float = 0.0
-    w: float = 0.0
-    vz: float = 0.0
-
-    def copy(self) -> 'FishState':
-        """Return an independent copy."""
-        return FishState(self.position.copy(), self.yaw, self.v, self.w, self.vz)
-
-
 def _toward(current: float, target: float, alpha: float, up: float, down: float) -> float:
     """
     Take a first-order step toward ``target``, with speeding-up/slowing-down limits.
@@ -68,7 +55,7 @@ def _toward(current: float, target: float, alpha: float, up: float, down: float)
 
 @dataclass
 class FishModel:
-    """Integrates :class:`FishState` in a :class:`World`."""
+    """Integrates :class:`RobotState` in a :class:`World`."""
 
     world: World
     limits: Dict[str, DynamicLimits]
@@ -78,15 +65,15 @@ class FishModel:
     def __post_init__(self):
         self._rng = np.random.default_rng(self.seed)
 
-    def initial_state(self) -> FishState:
+    def initial_state(self) -> RobotState:
         """Return the world's start pose at rest."""
-        return FishState(self.world.start.astype(float).copy(), float(self.world.start_yaw))
+        return RobotState(self.world.start.astype(float).copy(), float(self.world.start_yaw))
 
     def true_medium(self, position: np.ndarray) -> str:
         """'land' or 'water' at ``position`` (ground truth)."""
         return str(self.world.medium_at(position[None])[0])
 
-    def step(self, s: FishState, command: np.ndarray, dt: float) -> FishState:
+    def step(self, s: RobotState, command: np.ndarray, dt: float) -> RobotState:
         """
         Advance by ``dt`` seconds under ``command`` = [v, omega, v_z].
 
@@ -112,7 +99,7 @@ class FishModel:
         p = s.position.copy()
         p[0] += v * dt * math.cos(s.yaw)
         p[1] += v * dt * math.sin(s.yaw)
-        yaw = (s.yaw + w * dt + math.pi) % (2.0 * math.pi) - math.pi
+        yaw = wrap_angle(s.yaw + w * dt)
         ground_before = float(self.world.ground_z(s.position[None])[0])
         ground = float(self.world.ground_z(p[None])[0])
         wet = bool(self.world.in_water_region(p[None])[0])
@@ -127,7 +114,7 @@ class FishModel:
                 p[2] = ground
             else:
                 p[2] = float(np.clip(s.position[2] + climb * dt, ground, surface))
-        return FishState(p, yaw, v, w, vz)
+        return RobotState(p, yaw, v, w, vz)
 
 
 class KinematicPlant:

@@ -31,7 +31,6 @@ from ..core.dynamics import LimitBlender
 from ..core.hybrid import GOAL_REACHED, HybridPlanner, PlannerConfig, UNREACHABLE
 from ..core.improved_field import improved_forces, ProgressMonitor, VirtualGoalManager
 from ..core.medium_detector import MediumDetector, UNKNOWN
-from ..core.obstacles import ObstacleSet
 from ..core.potentials import traditional_forces
 
 METHODS = ('traditional_apf', 'improved_apf', 'dwa', 'hybrid')
@@ -193,9 +192,7 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
         # On land the point moves in the horizontal plane, as the hybrid planner does.
         on_land = planar or world.medium_at(q[None])[0] == 'land'
         goal_p = np.array([goal[0], goal[1], q[2]]) if planar else goal
-        obstacles = ObstacleSet(sensor.sense(q), cfg.voxel_size, p.obstacle_merge_distance,
-                                center=q, crop_radius=crop,
-                                plane_band=cfg.land_height_band if on_land else None)
+        obstacles = cfg.obstacle_set(sensor.sense(q), q, crop, on_land)
         nearest = obstacles.nearest_per_obstacle(q, p.rho0 + r)
         if method == 'traditional_apf':
             forces = traditional_forces(q, goal_p, nearest, p.k_att, p.k_rep, p.rho0, r)

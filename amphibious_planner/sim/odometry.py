@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from .plant import Truth
+from ..core.frames import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,7 @@ class DeadReckoning:
         e = self.errors
         rng = self._rng
         last = self._last
-        turn = (truth.yaw - last.yaw + math.pi) % (2.0 * math.pi) - math.pi
+        turn = wrap_angle(truth.yaw - last.yaw)
         # roll and pitch: the attitude with the heading taken out, R_z(-yaw) R
         tilt = _rotate_rows(-truth.yaw, truth.rotation.tolist())
         # the step in the body frame of the middle of the interval: (R_z(mid) tilt)^T dp
@@ -114,7 +115,7 @@ class DeadReckoning:
         mid = self.yaw + 0.5 * turn_measured
         moved = _rotate(mid, _times(tilt, step_body))
         self.position = self.position + np.array(moved)
-        self.yaw = (self.yaw + turn_measured + math.pi) % (2.0 * math.pi) - math.pi
+        self.yaw = wrap_angle(self.yaw + turn_measured)
         # attitude: the odometry heading with the true roll and pitch (the IMU's gravity)
         self.rotation = np.array(_rotate_rows(self.yaw, tilt))
         self.linear = np.array(step_body) / dt

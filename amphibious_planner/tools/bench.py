@@ -40,7 +40,7 @@ from .common import ArgumentParser, fail, UsageError
 from ..core.config import load_section, medium_limits, planner_config
 from ..core.dynamic_window import plan_window, RobotState
 from ..core.hybrid import HybridPlanner
-from ..core.obstacles import flatten_to_plane, ObstacleSet
+from ..core.obstacles import flatten_to_plane
 from ..resources import config_path
 
 POINTS = (100, 1_000, 10_000, 100_000)
@@ -185,9 +185,7 @@ def run_step(quick: bool, reps: Optional[int], quiet: bool) -> Dict:
                 times.append(1e3 * (time.perf_counter() - t0))
             # the dynamic window alone, on the very inputs the reference gets
             pts = flatten_to_plane(cloud, 0.0, cfg.land_height_band) if planar else cloud
-            obs = ObstacleSet(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                              center=state.position, crop_radius=cfg.crop_radius(lim),
-                              plane_band=cfg.land_height_band if planar else None)
+            obs = cfg.obstacle_set(cloud, state.position, cfg.crop_radius(lim), planar)
             target = state.position + np.array([np.cos(r), np.sin(r),
                                                 0.0 if planar else -0.3])
             t0 = time.perf_counter()
