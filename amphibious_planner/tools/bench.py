@@ -36,12 +36,11 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .bench_reference import reference_plan
-from .common import ArgumentParser, fail, UsageError
-from ..core.config import load_section, medium_limits, planner_config
+from .common import ArgumentParser, fail, shipped_section, UsageError
+from ..core.config import medium_limits, planner_config
 from ..core.dynamic_window import plan_window, RobotState
 from ..core.hybrid import HybridPlanner
 from ..core.obstacles import flatten_to_plane
-from ..resources import config_path
 
 POINTS = (100, 1_000, 10_000, 100_000)
 SAMPLING = {  # rollouts -> (v, w, vz) samples
@@ -146,9 +145,9 @@ def _stats(ms: List[float]) -> Dict[str, float]:
 
 def run_step(quick: bool, reps: Optional[int], quiet: bool) -> Dict:
     """Run the step suite; return its JSON-ready result."""
-    values = load_section(config_path('planner.yaml'), 'planner')
+    values = shipped_section('planner')
     base = planner_config(values)
-    limits = medium_limits(load_section(config_path('dynamics.yaml'), 'dynamics_server'))
+    limits = medium_limits(shipped_section('dynamics_server'))
     points = (100, 1_000, 10_000) if quick else POINTS
     rollouts = (100, 400, 2000)
     reps = reps or (6 if quick else 40)

@@ -25,7 +25,6 @@ away during the measurement (``/proc/stat``), which shows up as stalls of tens o
 
 import gc
 import os
-import random
 import threading
 import time
 from typing import Dict, List, Optional, Tuple
@@ -33,6 +32,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .bringup import start_nodes, stop_nodes
+from .common import confine_ros_to_this_machine
 
 LOOP_NODES = ('environment_detector', 'dynamics_server', 'planner')
 #: Pressure published for each medium: land = the surface pressure, water = 1 m deep.
@@ -59,9 +59,7 @@ def _steal_seconds() -> float:
 def measure(medium: str, rate_hz: float, cycles: int, points: int,
             scene, progress=None, warmup_timeout: float = 60.0, log=None) -> Dict:
     """Run one configuration; return its JSON-ready row (node output goes to ``log``)."""
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    if 'ROS_DOMAIN_ID' not in os.environ:
-        os.environ['ROS_DOMAIN_ID'] = str(random.randint(20, 200))
+    confine_ros_to_this_machine()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from geometry_msgs.msg import PoseStamped, Twist

@@ -20,9 +20,10 @@ from typing import Callable, Dict, List, Optional
 import numpy as np
 
 from .bench_worlds import barn_keys, barn_world, generate
-from ..core.config import load_section, medium_limits, planner_config
+from .common import shipped_section
+from ..core.config import medium_limits, planner_config
 from ..core.hybrid import HybridPlanner
-from ..resources import config_path, world_path
+from ..resources import world_path
 from ..sim.profiles import RobotRig
 from ..sim.world import load_world
 
@@ -72,9 +73,9 @@ def plant_speed(seconds: float, progress: Callable, barn: Optional[str]) -> List
 
 def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
     """Planner step (mounts + terrain filter + plan) on a lidar sweep and a sonar ping."""
-    values = load_section(config_path('planner.yaml'), 'planner')
+    values = shipped_section('planner')
     cfg = planner_config(values)
-    limits = medium_limits(load_section(config_path('dynamics.yaml'), 'dynamics_server'))
+    limits = medium_limits(shipped_section('dynamics_server'))
     land_world = _barn(barn)
     cases = (('land', land_world, 'lidar'), ('water', generate('underwater_forest', 0), 'sonar'))
     rows = []

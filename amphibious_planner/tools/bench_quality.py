@@ -19,9 +19,8 @@ import numpy as np
 
 from .bench_worlds import (barn_keys, barn_world, DEMO_FAMILY, FAMILIES, family_world,
                            with_cross_current)
+from .common import shipped_section
 from .shortest_path import shortest_path_length
-from ..core.config import load_section
-from ..resources import config_path
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 
 #: A run that has not come 5 cm closer to the goal for this long (simulated) ends 'stuck'.
@@ -56,9 +55,8 @@ class Run:
 
 
 def _configs():
-    return (load_section(config_path('planner.yaml'), 'planner'),
-            load_section(config_path('dynamics.yaml'), 'dynamics_server'),
-            load_section(config_path('environment_detector.yaml'), 'environment_detector'))
+    return (shipped_section('planner'), shipped_section('dynamics_server'),
+            shipped_section('environment_detector'))
 
 
 def methods_of(profile: str, wanted: Optional[Tuple[str, ...]] = None) -> Tuple[str, ...]:

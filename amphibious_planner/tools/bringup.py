@@ -26,25 +26,24 @@ exit codes and JSON summary, with the fields only a simulator's truth can give l
 import ctypes
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
 import time
 from typing import Dict, List, Optional
 
-from .common import (ArgumentParser, check_output_file, fail, load_world_arg, UsageError,
-                     write_plot)
+from .common import (ArgumentParser, check_output_file, confine_ros_to_this_machine, fail,
+                     load_world_arg, UsageError, write_plot)
+from ..core.parameters import PARAMETER_FILES
 from ..resources import config_path, world_path
 from ..sim.profiles import PROFILES
 from ..sim.sensors import ROBOT_SENSOR_TRANSFORMS
 
 NODES = ('fish_sim', 'environment_detector', 'dynamics_server', 'planner')
 ROBOT_NODES = NODES[1:]
-PARAM_FILES = {'fish_sim': ['dynamics.yaml'],
-               'environment_detector': ['environment_detector.yaml'],
-               'dynamics_server': ['dynamics.yaml'],
-               'planner': ['planner.yaml']}
+#: Each node's shipped parameter files (the simulator's kinematic plant reads the limits).
+PARAM_FILES = {'fish_sim': [PARAMETER_FILES['dynamics_server'][0]],
+               **{node: [PARAMETER_FILES[node][0]] for node in ROBOT_NODES}}
 
 
 def build_parser() -> ArgumentParser:
@@ -265,9 +264,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 extra[node] = arg + extra.get(node, [])  # --node-arg comes last and wins
     except UsageError as e:
         fail('bringup', e)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    if 'ROS_DOMAIN_ID' not in os.environ:
-        os.environ['ROS_DOMAIN_ID'] = str(random.randint(20, 200))
+    confine_ros_to_this_machine()
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
     what = 'the robot nodes only (no simulator), ' + \
         ('sim time' if args.use_sim_time else 'wall clock') if world is None else \

@@ -7,10 +7,12 @@ parameter file, argument), as DESIGN.md asks of ``simulate``.
 
 import argparse
 import os
+import random
 import sys
 from typing import Any, Callable, Dict, NoReturn, Optional
 
 from ..core.config import load_section, planner_config, planner_problems
+from ..core.parameters import PARAMETER_FILES
 from ..resources import config_path, world_path
 from ..sim.world import load_world, World, WorldError
 
@@ -39,17 +41,17 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
                              'config/environment_detector.yaml)')
 
 
+def shipped_section(node: str, path: Optional[str] = None) -> Dict[str, Any]:
+    """Return ``node``'s parameter section from ``path``, or from its shipped file."""
+    return load_section(path or config_path(PARAMETER_FILES[node][0]), node)
+
+
 def load_configs(args: argparse.Namespace) -> Dict[str, Dict[str, Any]]:
     """Resolve the three parameter sections, raising UsageError on a bad file."""
     try:
-        out = {
-            'planner': load_section(args.params or config_path('planner.yaml'), 'planner'),
-            'dynamics': load_section(args.dynamics or config_path('dynamics.yaml'),
-                                     'dynamics_server'),
-            'detector': load_section(args.detector or
-                                     config_path('environment_detector.yaml'),
-                                     'environment_detector'),
-        }
+        out = {'planner': shipped_section('planner', args.params),
+               'dynamics': shipped_section('dynamics_server', args.dynamics),
+               'detector': shipped_section('environment_detector', args.detector)}
     except ValueError as e:
         raise UsageError(str(e)) from None
     problem = planner_problems(planner_config(out['planner']))
@@ -110,3 +112,15 @@ def fail(prog: str, error: Exception) -> NoReturn:
     message = ' '.join(str(error).split())
     sys.stderr.write(f'{prog}: error: {message}\n')
     sys.exit(2)
+
+
+def confine_ros_to_this_machine() -> None:
+    """
+    Keep DDS on this machine before rclpy starts: what the environment does not set.
+
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and ``ROS_DOMAIN_ID`` to a
+    random domain in 20..200 (two runs side by side then rarely meet).
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        os.environ['ROS_DOMAIN_ID'] = str(random.randint(20, 200))
