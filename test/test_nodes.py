@@ -9,9 +9,10 @@ from amphibious_planner.core.medium_detector import GRAVITY
 from amphibious_planner.nodes import qos
 from amphibious_planner.nodes.conversions import (points_to_cloud, sec_to_stamp,
                                                   state_to_odom)
+from amphibious_planner.nodes.cycle_pacing import RESTORE_AFTER
 from amphibious_planner.nodes.dynamics_server import DynamicsServer
 from amphibious_planner.nodes.environment_detector import EnvironmentDetector
-from amphibious_planner.nodes.planner import CycleCredit, Planner, RESTORE_AFTER
+from amphibious_planner.nodes.planner import Planner
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 import numpy as np
@@ -54,28 +55,6 @@ class SimClock:
 def pressure_at(depth):
     p = DetectorParams()
     return p.atmospheric_pressure + p.water_density * GRAVITY * depth
-
-
-@pytest.mark.parametrize('odom_hz', [20.0, 30.0, 40.0, 100.0, 21.0])
-def test_odometry_cycles_are_thinned_to_the_control_rate(odom_hz):
-    # control_rate 20 Hz; odometry at or above it, each message up to 20 ms late
-    rng = np.random.default_rng(int(odom_hz))
-    gate = CycleCredit(1.0 / 20.0)
-    n = 2000
-    stamps = np.arange(n) / odom_hz + rng.uniform(0.0, 0.02, n)
-    cycles = sum(gate.due(t) for t in np.sort(stamps))
-    rate = cycles / stamps.max()
-    assert 19.0 <= rate <= 20.5, rate          # never more than the control rate
-    if odom_hz == 20.0:
-        assert cycles == n                      # jitter alone drops nothing
-
-
-def test_late_odometry_followed_by_an_on_time_one_runs_both():
-    gate = CycleCredit(0.05)
-    stamps = [0.0, 0.05, 0.10, 0.17, 0.20, 0.25, 0.32, 0.35, 0.40]   # two 20 ms late
-    assert [gate.due(t) for t in stamps] == [True] * len(stamps)
-    assert gate.due(0.41) is False              # a duplicate right after is only cached
-    assert gate.due(0.30) is True               # clock went back: start over
 
 
 def test_detector_hysteresis_and_debounce_on_scripted_trace(ros):
@@ -279,8 +258,8 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     ros.spin_for(0.3, step=lambda: odom.publish(state_to_odom(  # clouds queued go first
         np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom', 'base_link')))
     plan._on_cloud(points_to_cloud(long_wall, sec_to_stamp(0), 'odom'))
-    assert plan._prepare_due        # built by the guard condition's callback, not here
-    assert ros.spin_until(lambda: not plan._prepare_due, timeout=2.0)
+    assert plan._inputs.due        # built by the guard condition's callback, not here
+    assert ros.spin_until(lambda: not plan._inputs.due, timeout=2.0)
     prepared = plan._planner._prepared
     assert prepared is not None and prepared.cloud is plan._obstacle_points(plan._now())
     plan._cycle()
@@ -348,7 +327,7 @@ def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, pa
     from amphibious_planner.core.config import medium_limits
     plan = ros.add(Planner(context=ros.context, parameter_overrides=[
         Parameter('obstacle_timeout', Parameter.Type.DOUBLE, 0.5)]))
-    plan._limits = medium_limits(params['dynamics'])['land']
+    plan._limits_follower.limits = medium_limits(params['dynamics'])['land']
     plan._on_medium(String(data='land'))
     plan._on_odom(state_to_odom(np.zeros(3), 0.0, 0.0, 0.0, 0.0, sec_to_stamp(0), 'odom',
                                 'base_link'))
@@ -358,7 +337,7 @@ def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, pa
         plan._on_cloud(points_to_cloud(pts, sec_to_stamp(0), 'odom'))
         return plan._cloud.value
     a = cloud(1.0)
-    assert plan._prepare_due and plan._cycle_points(plan._now()) is a   # nothing built yet
+    assert plan._inputs.due and plan._cycle_points(plan._now()) is a   # nothing built yet
     plan._prepare_obstacles()                       # the guard condition's callback
     assert plan._planner._prepared.cloud is a and plan._cycle_points(plan._now()) is a
     b = cloud(1.2)
@@ -366,14 +345,14 @@ def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, pa
     assert plan._cycle_points(plan._now()) is a
     plan._prepare_obstacles()
     assert plan._planner._prepared.cloud is b and plan._cycle_points(plan._now()) is b
-    plan._prepared = (b, plan._now() - 0.6)        # b older than obstacle_timeout now
+    plan._inputs.prepared = (b, plan._now() - 0.6)        # b older than obstacle_timeout now
     c = cloud(1.4)
     assert plan._cycle_points(plan._now()) is c     # then the newest, built in the cycle
     plan._prepare_obstacles()
-    assert not plan._prepare_due and plan._planner._prepared.cloud is c
+    assert not plan._inputs.due and plan._planner._prepared.cloud is c
     plan._cloud.stamp -= 1.0        # the cloud goes stale: no points, a set to build again
-    plan._prepared = (c, plan._prepared[1] - 1.0)
-    assert len(plan._cycle_points(plan._now())) == 0 and plan._prepare_due
+    plan._inputs.prepared = (c, plan._inputs.prepared[1] - 1.0)
+    assert len(plan._cycle_points(plan._now())) == 0 and plan._inputs.due
 
 
 def ros_node_wall(ros, name):

@@ -57,8 +57,10 @@ except ImportError:             # pragma: no cover - depends on the installation
 from . import diagnostics, qos
 from .conversions import (cloud_to_points, command_to_twist, goal_to_array,
                           odom_to_state, Rejected, rollout_to_path, scan_to_points)
+from .cycle_pacing import coarse_window, CycleCredit, OverrunGuard
 from .entry import run
 from .markers import plan_markers
+from .planner_inputs import Cached, LimitsFollower, ObstacleInputs
 from .ros_parameters import declare, snapshot, strings
 from ..core.config import planner_config, planner_problems
 from ..core.dynamic_window import RobotState
@@ -72,50 +74,11 @@ from ..core.sensor_points import SensorFrames
 
 #: How long the last zero Twist waits for its reliable subscribers' acknowledgement, s.
 STOP_ACK_S = 0.5
-#: Cycles in a row over the control period before the window is made coarser, and cycles
-#: in a row under half of it before the configured window is back.
-DEGRADE_AFTER = 3
-RESTORE_AFTER = 100
 #: A step back of the node clock of at most this many control periods is tolerated.
 CLOCK_STEP_BACK = 1.0
 
 NODE_SPECS = PLANNER_SPECS + PLANNER_NODE_SPECS
 _PLANNER = {s.name for s in PLANNER_SPECS}
-
-
-class CycleCredit:
-    """
-    Thin odometry-driven cycles to the control rate with a token bucket that tolerates jitter.
-
-    Credit grows by one per control period of receive time (at most :attr:`MAX`) and a
-    cycle spends one; a message runs a cycle when at least :attr:`SPEND_AT` is there, so
-    over any stretch the cycles never outnumber the periods by more than the burst, and
-    odometry at the control rate runs every message however late each one is, up to half
-    a period.  A fixed minimum gap (0.75 of a period) instead dropped the on-time message
-    after a late one (seen in ``bench loop``: a message 20 ms late left the next one 31
-    ms after it).  Only odometry-driven cycles spend credit: the watchdog timer doing so
-    could phase-lock just before each message and starve them.
-    """
-
-    MAX = 1.5
-    SPEND_AT = 0.5
-
-    def __init__(self, period: float):
-        self.period = period
-        self.credit = 0.0
-        self._last: Optional[float] = None
-
-    def due(self, now: float) -> bool:
-        """Whether the message received at ``now`` (s) runs a cycle."""
-        last, self._last = self._last, now
-        if last is None or now < last:              # first message, or the clock went back
-            self.credit = 1.0
-        else:
-            self.credit = min(self.MAX, self.credit + (now - last) / self.period)
-        if self.credit < self.SPEND_AT:
-            return False
-        self.credit -= 1.0
-        return True
 
 
 class _TfMounts:
@@ -158,24 +121,6 @@ class _TfMounts:
         return True
 
 
-class _Cached:
-    """The latest message of one input with its receive time (node clock and steady, s)."""
-
-    __slots__ = ('value', 'stamp', 'steady')
-
-    def __init__(self):
-        self.value = None
-        self.stamp: Optional[float] = None
-        self.steady: Optional[float] = None
-
-    def take(self, value, now: float) -> None:
-        """Cache ``value`` received at ``now`` (node clock)."""
-        self.value, self.stamp, self.steady = value, now, time.monotonic()
-
-    def forget_times(self) -> None:
-        self.stamp = self.steady = None
-
-
 class Planner(Node):
     """Thin wrapper around :class:`HybridPlanner`."""
 
@@ -200,34 +145,24 @@ class Planner(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
-        self._odom = _Cached()
-        self._cloud = _Cached()
-        self._scan = _Cached()
+        self._odom = Cached()
+        self._inputs = ObstacleInputs()
+        self._cloud, self._scan = self._inputs.cloud, self._inputs.scan
         self._medium = 'unknown'
-        self._limits: Optional[DynamicLimits] = None
-        self._limit_values: Dict[str, float] = {}
-        self._limits_event = -math.inf     # steady time of the last limit event
+        self._limits_follower = LimitsFollower()
         self._last_cycle_t: Optional[float] = None
         self._last_odom_cycle_t: Optional[float] = None
         self.rejected = {'odom': 0, 'obstacles': 0, 'scan': 0, 'goal': 0, 'medium': 0,
                          'limits': 0}
         self.errors = 0
-        self.overruns = 0               # cycles that took longer than the control period
-        self.degraded = False           # planning on a coarser window for lack of time
-        self._late = self._quick = 0    # cycles in a row over the period / under half of it
         self._cmd_writers = 1           # publishers on cmd_vel, this node's included
         self.cycles = 0
         self._cycle_ms = 0.0
         self._status = 'starting'
         self._last_status_pub = None
         self._result: Optional[PlanResult] = None
-        self._points_from: tuple = ()
-        self._points_since = math.inf       # receive time of the oldest part of _points
-        self._points = np.zeros((0, 3))
         # The obstacle set is built off the cycle: new points trigger a guard condition,
         # whose callback runs after any odometry that is already waiting.
-        self._prepare_due = False
-        self._prepared: Optional[tuple] = None      # (points, receive time of the oldest part)
         self._prepare_gc = self.create_guard_condition(self._prepare_obstacles)
 
         self._cmd = self.create_publisher(Twist, 'cmd_vel', qos.COMMAND)
@@ -255,6 +190,7 @@ class Planner(Node):
         self._period = 1.0 / self.get_parameter('control_rate').value
         self._on_odometry = bool(self.get_parameter('cycle_on_odometry').value)
         self._odom_gate = CycleCredit(self._period)
+        self._overruns = OverrunGuard(self._period)
         # With odometry driving the cycles the timer is a watchdog: restarted by every
         # odometry cycle, it fires 1.5 periods after the last one and then every period
         # until odometry is back (an executor wake-up at the control rate only delayed the
@@ -276,6 +212,21 @@ class Planner(Node):
         self.create_timer(1.0, self._poll_server)
 
     # ------------------------------------------------------------------ helpers
+    @property
+    def _limits(self) -> Optional[DynamicLimits]:
+        """Return the active limits, None before the dynamics server has given a full set."""
+        return self._limits_follower.limits
+
+    @property
+    def overruns(self) -> int:
+        """Return how many cycles took longer than the control period."""
+        return self._overruns.overruns
+
+    @property
+    def degraded(self) -> bool:
+        """Tell whether the planner works on a coarser window for lack of time."""
+        return self._overruns.degraded
+
     def _now(self) -> float:
         """
         Return the node clock's time, s, held still through a small step back.
@@ -342,7 +293,7 @@ class Planner(Node):
             # Whole-struct swap: the next cycle sees either the old or the new set.
             self._config = planner_config(snapshot(self, PLANNER_SPECS))
             self._planner.set_config(self._config)
-            self.degraded = False       # a new set gets its own chance
+            self._overruns.new_config()
 
     # ------------------------------------------------------------------ inputs
     def _on_odom(self, msg: Odometry) -> None:
@@ -362,7 +313,7 @@ class Planner(Node):
             self._watchdog.reset()
             self._cycle()
 
-    def _on_points(self, kind: str, cache: _Cached, frame: str, convert, msg) -> None:
+    def _on_points(self, kind: str, cache: Cached, frame: str, convert, msg) -> None:
         """Shared body of the cloud and scan callbacks: check, convert, transform, cache."""
         frames = self._frames
         if not frames.known(frame) and (self._tf is None or not self._tf.learn(frame)):
@@ -388,55 +339,35 @@ class Planner(Node):
             pts = self._planner.terrain_filter(pts, origin, state.position, rot, self._medium,
                                                now, planar_scan=kind == 'scan')
         cache.take(pts, now)
-        self._prepare_due = True
+        self._inputs.due = True
         self._prepare_gc.trigger()      # (_obstacle_points does it too, once called)
 
     def _obstacle_points(self, now: float) -> np.ndarray:
         """Return the fresh cloud and scan points as one array (the same object until new ones)."""
-        timeout = self.get_parameter('obstacle_timeout').value
-        fresh = [c for c in (self._cloud, self._scan)
-                 if c.value is not None and c.stamp is not None and now - c.stamp <= timeout]
-        if len(fresh) != len(self._points_from) or \
-                any(c.value is not a for c, a in zip(fresh, self._points_from)):
-            self._points_from = tuple(c.value for c in fresh)
-            self._points_since = min((c.stamp for c in fresh), default=math.inf)
-            self._points = fresh[0].value if len(fresh) == 1 else \
-                np.vstack(self._points_from) if fresh else np.zeros((0, 3))
-            # new points, or a part went stale: their set is to be built
-            self._prepare_due = True
-            self._prepare_gc.trigger()
-        return self._points
+        points, new = self._inputs.points(now, self.get_parameter('obstacle_timeout').value)
+        if new:
+            self._prepare_gc.trigger()      # their set is to be built
+        return points
 
     def _cycle_points(self, now: float) -> np.ndarray:
-        """
-        Return the obstacle points this cycle plans with.
-
-        The newest, unless their obstacle set is still to be built (they arrived just
-        before this odometry): then the points of the last set built, while all of them
-        are within ``obstacle_timeout``, so the cycle does not build a set itself.
-        """
-        points = self._obstacle_points(now)
-        if self._prepare_due and self._prepared is not None and \
-                self._prepared[0] is not points and \
-                now - self._prepared[1] <= self.get_parameter('obstacle_timeout').value:
-            return self._prepared[0]
-        return points
+        """Return the obstacle points this cycle plans with (:meth:`ObstacleInputs.for_cycle`)."""
+        return self._inputs.for_cycle(self._obstacle_points(now), now,
+                                      self.get_parameter('obstacle_timeout').value)
 
     def _prepare_obstacles(self) -> None:
         """Build the obstacle set of the newest points (guard condition, off the cycle)."""
-        if not self._prepare_due:
+        if not self._inputs.due:
             return
         points = self._obstacle_points(self._now())
-        self._prepare_due = False
+        self._inputs.due = False
         if self._odom.value is None or self._limits is None:
             return
         try:
-            built = self._planner.prepare_obstacles(points, self._odom.value[0].position,
-                                                    self._medium, self._limits)
-            self._prepared = (points, self._points_since) if built else None
+            self._inputs.built(points, self._planner.prepare_obstacles(
+                points, self._odom.value[0].position, self._medium, self._limits))
         except Exception as e:  # noqa: B902 - the cycle builds its own set instead
             self.errors += 1
-            self._prepared = None
+            self._inputs.built(points, False)
             self.get_logger().error(f'preparing obstacles failed: {e}',
                                     throttle_duration_sec=5.0)
 
@@ -504,7 +435,7 @@ class Planner(Node):
                                           'keeping the last limits',
                                           throttle_duration_sec=5.0)
             return
-        names = ['active.' + k for k in LIMIT_FIELDS]
+        names = self._limits_follower.names
         self._pending = self._params_client.call_async(GetParameters.Request(names=names))
         asked = self._pending_since = time.monotonic()
         self._pending.add_done_callback(lambda f: self._on_server_values(names, f, asked))
@@ -512,15 +443,13 @@ class Planner(Node):
     def _on_server_values(self, names, future, asked: float) -> None:
         if future.cancelled():
             return                          # unanswered: _poll_server has said so
-        if self._limits_event >= asked:
-            return      # an event came since the question: the answer may be older than it
         try:
             values = [v.double_value for v in future.result().values]
         except Exception as e:  # noqa: B902 - a failed service call is only logged
             self.get_logger().warning(f'reading {self._server} failed: {e}')
             return
         if len(values) == len(names):
-            self._set_limits(dict(zip(names, values)))
+            self._refused(self._limits_follower.answer(dict(zip(names, values)), asked))
 
     def _on_param_event(self, msg: ParameterEvent) -> None:
         if msg.node != self._server:
@@ -528,22 +457,15 @@ class Planner(Node):
         update = {p.name: p.value.double_value
                   for p in list(msg.changed_parameters) + list(msg.new_parameters)
                   if p.name.startswith('active.') and p.name[7:] in LIMIT_FIELDS}
-        if update:
-            self._limits_event = time.monotonic()
-            merged = dict(self._limit_values)
-            merged.update(update)
-            self._set_limits(merged)
+        self._refused(self._limits_follower.event(update))
 
     def _set_limits(self, values: Dict[str, float]) -> None:
-        if not all(('active.' + k) in values for k in LIMIT_FIELDS):
-            return
-        limits = DynamicLimits.from_mapping(values, 'active.')
-        problem = limits.problems()
-        if problem:
-            self._reject('limits', f'invalid active limits ({problem}); keeping the last')
-            return
-        self._limit_values = dict(values)
-        self._limits = limits
+        """Take a full set of ``active.*`` values as the active limits (or refuse it)."""
+        self._refused(self._limits_follower.take(values))
+
+    def _refused(self, why: Optional[str]) -> None:
+        if why is not None:
+            self._reject('limits', why)
 
     # ------------------------------------------------------------------ cycle
     def _track_clock(self, steady: float) -> None:
@@ -579,8 +501,8 @@ class Planner(Node):
     def _stop_reason(self, now: float) -> Optional[str]:
         if self._last_cycle_t is not None and now < self._last_cycle_t:
             # The clock went back (simulator restart): everything cached is suspect.
-            for c in (self._odom, self._cloud, self._scan):
-                c.forget_times()
+            self._odom.forget_times()
+            self._inputs.forget_times()
             self._planner.reset_clock()
             return 'clock_jumped_back'
         steady = time.monotonic()
@@ -677,38 +599,19 @@ class Planner(Node):
         self._status = status
 
     def _account_time(self, cycle_ms: float) -> None:
-        """
-        Count a cycle over its period, and degrade rather than stall.
-
-        After ``DEGRADE_AFTER`` of them in a row the planner works on a coarser window (half
-        the samples on every axis) until ``RESTORE_AFTER`` cycles in a row have taken under
-        half the period.
-        """
-        period_ms = 1e3 * self._period
-        if cycle_ms > period_ms:
-            self.overruns += 1          # the command went out late; said in diagnostics
-            self._late += 1
-            self._quick = 0
-        else:
-            self._late = 0
-            self._quick = self._quick + 1 if cycle_ms < 0.5 * period_ms else 0
-        if not self.degraded and self._late >= DEGRADE_AFTER:
-            d = self._config.dwa
-            coarse = replace(d, v_samples=max(3, d.v_samples // 2),
-                             w_samples=max(3, d.w_samples // 2),
-                             v_samples_3d=max(3, d.v_samples_3d // 2),
-                             w_samples_3d=max(3, d.w_samples_3d // 2),
-                             vz_samples=max(1, d.vz_samples // 2))
+        """Count a cycle over its period; degrade rather than stall (:class:`OverrunGuard`)."""
+        change = self._overruns.account(cycle_ms)
+        if change == OverrunGuard.DEGRADE:
+            coarse = coarse_window(self._config.dwa)
             self._planner.set_config(replace(self._config, dwa=coarse))
-            self.degraded = True
             self.get_logger().warning(
-                f'{self._late} cycles in a row over the {period_ms:.0f} ms period: planning '
-                f'on a coarser window ({coarse.v_samples} x {coarse.w_samples} on land, '
-                f'{coarse.v_samples_3d} x {coarse.w_samples_3d} x {coarse.vz_samples} under '
-                'water) until the cycles are quick again')
-        elif self.degraded and self._quick >= RESTORE_AFTER:
+                f'{self._overruns.late} cycles in a row over the '
+                f'{self._overruns.period_ms:.0f} ms period: planning on a coarser window '
+                f'({coarse.v_samples} x {coarse.w_samples} on land, {coarse.v_samples_3d} x '
+                f'{coarse.w_samples_3d} x {coarse.vz_samples} under water) until the cycles '
+                'are quick again')
+        elif change == OverrunGuard.RESTORE:
             self._planner.set_config(self._config)
-            self.degraded = False
             self.get_logger().info('cycles quick again: the configured window is back')
 
     def _publish_debug(self, result: PlanResult, position: np.ndarray) -> None:
