@@ -2,7 +2,7 @@
 # Generated from amphibious_planner/core/parameters.py: python -m amphibious_planner.core.parameters --write config
 /**:
   ros__parameters:
-    # Pressure at the water surface, Pa (0 in calibrate mode means: measure it). [50000 .. 150000]
+    # Pressure at the water surface, Pa: depth = (p - atmospheric_pressure) / (rho g). [50000 .. 150000]
     atmospheric_pressure: 101325.0
     # Water density, kg/m^3. [900 .. 1100]
     water_density: 1000.0

@@ -15,18 +15,12 @@
       d0: 3.0
       # n in the near-goal repulsion fade (rho_g/d0)^n (Ge & Cui 2000); 0 disables it. [0 .. 8]
       repulsion_fade_exponent: 2.0
-      # Point-robot APF step per iteration, m (paper Table 2: dt = 0.1). [0.001 .. 5]
-      step: 0.1
-      # Iteration budget of the point-robot APF methods (paper Table 2). [1 .. 1e+06]
-      max_iterations: 200
       # Counteraction when |F| < ratio * |F_att| (resultant force vanishes). [0 .. 1]
       counteraction_force_ratio: 0.05
       # Hybrid planner: counteraction when the distance to the current goal has not improved by progress_epsilon within this time (a robot that stopped), s. [0.1 .. 3600]
       progress_window_s: 60.0
       # Hybrid planner: counteraction when the distance to the current goal has not improved by progress_epsilon over this much travel (oscillation, circling), m. [0.05 .. 100]
       progress_distance: 3.0
-      # Point-robot APF methods: the same test over this many iterations. [1 .. 100000]
-      stall_iterations: 20
       # Minimum improvement of the goal distance within the progress window, m. [0 .. 10]
       progress_epsilon: 0.05
       # Half side of the square of virtual goals centred on the goal, m. [0.1 .. 100]
@@ -37,6 +31,12 @@
       max_virtual_goals: 12
       # Obstacle points in the same or neighbouring cells of this size form one obstacle, which repels from its nearest point (density-independent repulsion), m. [0.01 .. 5]
       obstacle_merge_distance: 0.15
+      # Point-robot APF methods: step per iteration, m (paper Table 2: dt = 0.1). [0.001 .. 5] (offline tools only: the planner node does not declare it)
+      step: 0.1
+      # Point-robot APF methods: iteration budget (paper Table 2). [1 .. 1e+06] (offline tools only: the planner node does not declare it)
+      max_iterations: 200
+      # Point-robot APF methods: a counteraction (improved) or a stall (traditional) when the goal distance has not improved by apf.progress_epsilon over this many iterations. [1 .. 100000] (offline tools only: the planner node does not declare it)
+      stall_iterations: 20
     dwa:
       # On land: surge speed samples across the window (with w_samples within the compute budget, see config.ROLLOUT_STEPS_PER_S). [1 .. 200]
       v_samples: 20
@@ -68,8 +68,6 @@
       grid_resolution_3d: 0.05
       # Extra clearance, m, below which a rollout point counts as a collision; it must cover the obstacle sampling and voxel error (about voxel_size). [0 .. 2]
       safety_margin: 0.05
-      # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower.
-      exact_clearance: false
       # The window also checks the obstacle cells the wavefront remembers (guide.memory_s) that the current data do not show: what went out of the sensor's field of view or behind another obstacle still counts.
       remember_obstacles: true
       # The dynamic window also spans what the last command reaches in one period, not only what the measured velocity does: a robot whose low-level controller lags its setpoint (fins that stick at a slow turn on the ground) is not held at the slow rates it measures; false = the window around the measured velocity alone (the paper).
@@ -78,6 +76,8 @@
       drift_time_constant: 10.0
       # Largest current the estimate may report, m/s (bounds what bad odometry can do). [0 .. 5]
       drift_max_speed: 0.3
+      # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower (bench step). (offline tools only: the planner node does not declare it)
+      exact_clearance: false
     guide:
       # Hybrid planner: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
       enabled: true

@@ -2,7 +2,8 @@
 
 from amphibious_planner.core.config import load_section
 from amphibious_planner.core.parameters import (FILE_SPECS_BY_SECTION, load_params_file,
-                                                PARAMETER_FILES, render_parameter_file)
+                                                OFFLINE_SPECS, PARAMETER_FILES,
+                                                render_parameter_file)
 from amphibious_planner.resources import config_path
 import pytest
 import yaml
@@ -30,7 +31,9 @@ def test_each_shipped_file_is_its_rendering_and_names_every_declared_parameter(s
     declared = {s.name for s in _declared(section)}
     written_by_node = {n for n in declared if n.startswith('active.')}
     empty_lists = {s.name for s in _declared(section) if s.kind == 'strings' and not s.default}
-    assert in_file == declared - written_by_node - empty_lists
+    offline = {s.name for s in OFFLINE_SPECS} if section == 'planner' else set()
+    assert not declared & offline       # the node does not declare the tools' parameters
+    assert in_file == (declared - written_by_node - empty_lists) | offline
     for s in FILE_SPECS_BY_SECTION[section]:
         assert s.description in text
         if s.low is not None:
@@ -54,3 +57,30 @@ def test_offline_tools_accept_a_file_with_the_nodes_own_parameters(tmp_path):
                                                              'odom_timeout: -2.0'))
     with pytest.raises(ValueError, match='odom_timeout'):
         load_section(str(path), 'planner')
+
+
+def test_the_structs_take_every_default_from_the_specs():
+    from dataclasses import fields
+    from amphibious_planner.core.dynamic_window import DwaParams
+    from amphibious_planner.core.hybrid import PlannerConfig
+    from amphibious_planner.core.improved_field import ApfParams
+    from amphibious_planner.core.medium_detector import DetectorParams
+    from amphibious_planner.core.navigation_field import GuideParams
+    from amphibious_planner.core.parameters import (DETECTOR_SPECS, PLANNER_SPECS, spec_default,
+                                                    spec_defaults)
+    from amphibious_planner.core.terrain import TerrainParams
+    specs = PLANNER_SPECS + OFFLINE_SPECS + DETECTOR_SPECS
+    for cls, prefix in ((ApfParams, 'apf.'), (DwaParams, 'dwa.'), (GuideParams, 'guide.'),
+                        (TerrainParams, 'terrain.'), (DetectorParams, '')):
+        made = cls()
+        for f in fields(cls):
+            assert getattr(made, f.name) == spec_default(prefix + f.name, specs), f.name
+    cfg = PlannerConfig()
+    assert cfg.robot_radius == spec_default('robot_radius', specs)
+    assert cfg.control_period == 1.0 / spec_default('control_rate', specs)
+    assert cfg.dwa == DwaParams() and cfg.apf == ApfParams()
+
+    class Stray:
+        __annotations__ = {'no_such_parameter': float}
+    with pytest.raises(TypeError, match='no_such_parameter'):
+        spec_defaults(PLANNER_SPECS)(Stray)

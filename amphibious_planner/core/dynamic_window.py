@@ -33,32 +33,34 @@ from .critics import (Critic, escape_critics, ESCAPE_STEP, moved_distance,
 from .dynamics import DynamicLimits
 from .frames import wrap_angle
 from .obstacles import ObstacleSet
+from .parameters import DWA_SPECS, OFFLINE_SPECS, spec_defaults
 
 
 @dataclass(frozen=True)
+@spec_defaults(DWA_SPECS + OFFLINE_SPECS, 'dwa.')
 class DwaParams:
     """Sampling, horizon and evaluation weights; see :data:`parameters.DWA_SPECS`."""
 
-    v_samples: int = 20
-    w_samples: int = 21
-    v_samples_3d: int = 10
-    w_samples_3d: int = 11
-    vz_samples: int = 5
-    horizon_s: float = 3.0
-    rollout_dt: float = 0.1
-    heading_weight: float = 0.2
-    distance_weight: float = 0.1
-    velocity_weight: float = 0.1
-    clearance_cap: float = 1.0
-    lookahead: float = 1.0
-    grid_resolution_2d: float = 0.025
-    grid_resolution_3d: float = 0.05
-    safety_margin: float = 0.05
-    exact_clearance: bool = False
-    remember_obstacles: bool = True
-    window_from_command: bool = True
-    drift_time_constant: float = 10.0
-    drift_max_speed: float = 0.3
+    v_samples: int
+    w_samples: int
+    v_samples_3d: int
+    w_samples_3d: int
+    vz_samples: int
+    horizon_s: float
+    rollout_dt: float
+    heading_weight: float
+    distance_weight: float
+    velocity_weight: float
+    clearance_cap: float
+    lookahead: float
+    grid_resolution_2d: float
+    grid_resolution_3d: float
+    safety_margin: float
+    exact_clearance: bool
+    remember_obstacles: bool
+    window_from_command: bool
+    drift_time_constant: float
+    drift_max_speed: float
 
 
 @dataclass(frozen=True)

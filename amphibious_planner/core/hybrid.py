@@ -42,6 +42,7 @@ from .improved_field import ApfParams, improved_forces, VirtualGoalManager
 from .navigation_field import (carrot, cell_keys, cell_means, GuideParams, GuidePath,
                                NavigationField, ObstacleMemory)
 from .obstacles import ObstacleSet
+from .parameters import PLANNER_SPECS, spec_default, spec_defaults
 from .potentials import FieldForces
 from .terrain import floor_points, FloorMap, ground_level, ground_mask, TerrainParams
 
@@ -63,6 +64,7 @@ PREPARED_SLACK_M = 0.15
 
 
 @dataclass(frozen=True)
+@spec_defaults(PLANNER_SPECS)
 class PlannerConfig:
     """Everything the planner needs besides the limits; built from the planner YAML."""
 
@@ -70,13 +72,13 @@ class PlannerConfig:
     dwa: DwaParams = field(default_factory=DwaParams)
     guide: GuideParams = field(default_factory=GuideParams)
     terrain: TerrainParams = field(default_factory=TerrainParams)
-    robot_radius: float = 0.3
-    goal_tolerance: float = 0.2
-    voxel_size: float = 0.05
-    land_height_band: float = 0.5
-    control_period: float = 0.1
-    unreachable_after_s: float = 5.0
-    no_progress_timeout_s: float = 300.0
+    robot_radius: float
+    goal_tolerance: float
+    voxel_size: float
+    land_height_band: float
+    unreachable_after_s: float
+    no_progress_timeout_s: float
+    control_period: float = 1.0 / spec_default('control_rate', PLANNER_SPECS)
 
     def crop_radius(self, limits: DynamicLimits) -> float:
         """Obstacles beyond this distance cannot affect the APF or any rollout, m."""

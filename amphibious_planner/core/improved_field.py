@@ -31,30 +31,32 @@ from typing import List, Optional
 
 import numpy as np
 
+from .parameters import APF_SPECS, OFFLINE_SPECS, spec_defaults
 from .potentials import (attractive_potential, FieldForces, repulsive_force,
                          repulsive_potential)
 
 
 @dataclass(frozen=True)
+@spec_defaults(APF_SPECS + OFFLINE_SPECS, 'apf.')
 class ApfParams:
     """Gains and thresholds of both fields; see :data:`parameters.APF_SPECS`."""
 
-    k_att: float = 15.0
-    k_rep: float = 5.0
-    rho0: float = 1.0
-    d0: float = 3.0
-    repulsion_fade_exponent: float = 2.0
-    step: float = 0.1
-    max_iterations: int = 200
-    counteraction_force_ratio: float = 0.05
-    progress_window_s: float = 60.0
-    progress_distance: float = 3.0
-    stall_iterations: int = 20
-    progress_epsilon: float = 0.05
-    virtual_goal_offset: float = 3.0
-    virtual_goal_tolerance: float = 0.5
-    max_virtual_goals: int = 12
-    obstacle_merge_distance: float = 0.15
+    k_att: float
+    k_rep: float
+    rho0: float
+    d0: float
+    repulsion_fade_exponent: float
+    step: float
+    max_iterations: int
+    counteraction_force_ratio: float
+    progress_window_s: float
+    progress_distance: float
+    stall_iterations: int
+    progress_epsilon: float
+    virtual_goal_offset: float
+    virtual_goal_tolerance: float
+    max_virtual_goals: int
+    obstacle_merge_distance: float
 
 
 # ------------------------------------------------------------------------- the field

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import math
 from typing import List, Optional
 
+from .parameters import DETECTOR_SPECS, spec_defaults
 
 #: Gravity, m/s^2, for the hydrostatic depth (p - p_atm) / (rho g).
 GRAVITY = 9.80665
@@ -31,16 +32,17 @@ WATER = 'water'
 
 
 @dataclass(frozen=True)
+@spec_defaults(DETECTOR_SPECS)
 class DetectorParams:
     """Thresholds in metres of water, times in seconds, pressure in Pa."""
 
-    atmospheric_pressure: float = 101325.0
-    water_density: float = 1000.0
-    enter_water_depth: float = 0.20
-    exit_water_depth: float = 0.05
-    debounce_s: float = 0.5
-    filter_tau_s: float = 0.2
-    median_window: int = 5
+    atmospheric_pressure: float
+    water_density: float
+    enter_water_depth: float
+    exit_water_depth: float
+    debounce_s: float
+    filter_tau_s: float
+    median_window: int
 
     def problems(self) -> Optional[str]:
         """Return why these parameters are unusable, or None."""

@@ -45,6 +45,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from .columns import rows_all
 from .obstacles import kd_tree
+from .parameters import GUIDE_SPECS, spec_defaults
 
 #: Extra cost per metre inside cells where the robot would touch an obstacle: such cells
 #: are passable only to leave them (the robot may already be inside after noise).
@@ -52,18 +53,19 @@ BLOCKED_COST = 1000.0
 
 
 @dataclass(frozen=True)
+@spec_defaults(GUIDE_SPECS, 'guide.')
 class GuideParams:
     """See :data:`parameters.GUIDE_SPECS`."""
 
-    enabled: bool = True
-    radius: float = 4.0
-    resolution: float = 0.1
-    cost_weight: float = 2.0
-    memory_s: float = 60.0
-    hysteresis: float = 0.25
-    replan_period: float = 0.5
-    water_slice: float = 0.4
-    max_glide_slope: float = 0.2
+    enabled: bool
+    radius: float
+    resolution: float
+    cost_weight: float
+    memory_s: float
+    hysteresis: float
+    replan_period: float
+    water_slice: float
+    max_glide_slope: float
 
 
 @dataclass

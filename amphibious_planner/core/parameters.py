@@ -101,10 +101,6 @@ APF_SPECS: Tuple[ParamSpec, ...] = (
        'k_att*d0 and virtual goals are dropped.'),
     _f('apf.repulsion_fade_exponent', 2.0, 0.0, 8.0,
        'n in the near-goal repulsion fade (rho_g/d0)^n (Ge & Cui 2000); 0 disables it.'),
-    _f('apf.step', 0.1, 0.001, 5.0,
-       'Point-robot APF step per iteration, m (paper Table 2: dt = 0.1).'),
-    _i('apf.max_iterations', 200, 1, 1000000,
-       'Iteration budget of the point-robot APF methods (paper Table 2).'),
     _f('apf.counteraction_force_ratio', 0.05, 0.0, 1.0,
        'Counteraction when |F| < ratio * |F_att| (resultant force vanishes).'),
     _f('apf.progress_window_s', 60.0, 0.1, 3600.0,
@@ -113,8 +109,6 @@ APF_SPECS: Tuple[ParamSpec, ...] = (
     _f('apf.progress_distance', 3.0, 0.05, 100.0,
        'Hybrid planner: counteraction when the distance to the current goal has not '
        'improved by progress_epsilon over this much travel (oscillation, circling), m.'),
-    _i('apf.stall_iterations', 20, 1, 100000,
-       'Point-robot APF methods: the same test over this many iterations.'),
     _f('apf.progress_epsilon', 0.05, 0.0, 10.0,
        'Minimum improvement of the goal distance within the progress window, m.'),
     _f('apf.virtual_goal_offset', 3.0, 0.1, 100.0,
@@ -151,9 +145,6 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
     _f('dwa.safety_margin', 0.05, 0.0, 2.0,
        'Extra clearance, m, below which a rollout point counts as a collision; it must '
        'cover the obstacle sampling and voxel error (about voxel_size).'),
-    ParamSpec('dwa.exact_clearance', False,
-              'Score with exact clearances of every rollout point instead of cell-accurate '
-              'ones (collision decisions are exact either way); slower.', 'bool'),
     ParamSpec('dwa.remember_obstacles', True,
               'The window also checks the obstacle cells the wavefront remembers '
               '(guide.memory_s) that the current data do not show: what went out of the '
@@ -227,6 +218,24 @@ TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
        'Floor heights are remembered this long, s.'),
 )
 
+#: Parameters only the offline tools use (``simulate``, ``paper``, ``bench``): the point-robot
+#: APF methods and the benchmark's exact-clearance window.  A planner parameter file may set
+#: them for the tools; the planner node does not declare them.
+OFFLINE_SPECS: Tuple[ParamSpec, ...] = (
+    _f('apf.step', 0.1, 0.001, 5.0,
+       'Point-robot APF methods: step per iteration, m (paper Table 2: dt = 0.1).'),
+    _i('apf.max_iterations', 200, 1, 1000000,
+       'Point-robot APF methods: iteration budget (paper Table 2).'),
+    _i('apf.stall_iterations', 20, 1, 100000,
+       'Point-robot APF methods: a counteraction (improved) or a stall (traditional) when '
+       'the goal distance has not improved by apf.progress_epsilon over this many '
+       'iterations.'),
+    ParamSpec('dwa.exact_clearance', False,
+              'Score with exact clearances of every rollout point instead of cell-accurate '
+              'ones (collision decisions are exact either way); slower (bench step).',
+              'bool'),
+)
+
 PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + TERRAIN_SPECS + (
     _f('control_rate', 10.0, 0.5, 200.0, 'Control loop rate, Hz.', read_only=True),
     _f('robot_radius', 0.3, 0.01, 5.0, 'Robot radius for clearance, m.'),
@@ -291,7 +300,7 @@ DYNAMICS_SPECS: Tuple[ParamSpec, ...] = limit_specs('land') + limit_specs('water
 # ----------------------------------------------------------------------------- detector
 DETECTOR_SPECS: Tuple[ParamSpec, ...] = (
     _f('atmospheric_pressure', 101325.0, 50000.0, 150000.0,
-       'Pressure at the water surface, Pa (0 in calibrate mode means: measure it).'),
+       'Pressure at the water surface, Pa: depth = (p - atmospheric_pressure) / (rho g).'),
     _f('water_density', 1000.0, 900.0, 1100.0, 'Water density, kg/m^3.'),
     _f('enter_water_depth', 0.20, 0.0, 10.0, 'Depth above which the medium is water, m.'),
     _f('exit_water_depth', 0.05, 0.0, 10.0,
@@ -369,15 +378,15 @@ DETECTOR_NODE_SPECS: Tuple[ParamSpec, ...] = (
 
 #: What the offline tools plan with, per parameter-file section.
 SPECS_BY_SECTION = {
-    'planner': PLANNER_SPECS,
+    'planner': PLANNER_SPECS + OFFLINE_SPECS,
     'dynamics_server': DYNAMICS_SPECS,
     'environment_detector': DETECTOR_SPECS,
 }
 
 #: Everything a parameter file may set, per section: the node's whole declared set but
-#: what the node itself writes (``active.*``).
+#: what the node itself writes (``active.*``), and what only the offline tools read.
 FILE_SPECS_BY_SECTION = {
-    'planner': PLANNER_SPECS + PLANNER_NODE_SPECS,
+    'planner': PLANNER_SPECS + OFFLINE_SPECS + PLANNER_NODE_SPECS,
     'dynamics_server': DYNAMICS_SPECS + DYNAMICS_NODE_SPECS,
     'environment_detector': DETECTOR_SPECS + DETECTOR_NODE_SPECS,
 }
@@ -397,6 +406,37 @@ PARAMETER_FILES = {
         'Pressure-to-medium detection: hysteresis band in metres of water, debounce and '
         'filter.',)),
 }
+
+
+def spec_defaults(specs: Iterable[ParamSpec], prefix: str = ''):
+    """
+    Class decorator (below ``@dataclass``): each field's default is its parameter's.
+
+    Every annotated field without a value of its own takes the default of the spec named
+    ``prefix + field``, so the specs stay the only place a default is written.
+
+    :raises TypeError: a field with neither a value nor a spec.
+    """
+    by_name = {s.name: s for s in specs}
+
+    def apply(cls):
+        for name in cls.__dict__.get('__annotations__', {}):
+            if name in cls.__dict__:
+                continue
+            spec = by_name.get(prefix + name)
+            if spec is None:
+                raise TypeError(f'{cls.__name__}.{name}: no parameter {prefix + name!r}')
+            setattr(cls, name, spec.default)
+        return cls
+    return apply
+
+
+def spec_default(name: str, specs: Iterable[ParamSpec]) -> Any:
+    """Return the default of the parameter ``name`` among ``specs``."""
+    for s in specs:
+        if s.name == name:
+            return s.default
+    raise KeyError(name)
 
 
 def defaults(specs: Iterable[ParamSpec]) -> Dict[str, Any]:
@@ -504,14 +544,18 @@ def render_parameter_file(section: str, values: Optional[Mapping[str, Any]] = No
     lines += ['# Generated from amphibious_planner/core/parameters.py: python -m '
               'amphibious_planner.core.parameters --write config', '/**:', '  ros__parameters:']
     group = None
-    for spec in specs:
+    heads = list(dict.fromkeys(s.name.rpartition('.')[0] for s in specs))
+    # one mapping per group (a YAML key given twice would hide the first one's values)
+    for spec in sorted(specs, key=lambda s: heads.index(s.name.rpartition('.')[0])):
         head, _, leaf = spec.name.rpartition('.')
         if head != group:
             if head:
                 lines.append(f'    {head}:')
             group = head
         indent = '      ' if head else '    '
-        ro = ' (read only: set at start-up)' if spec.read_only else ''
+        ro = ' (read only: set at start-up)' if spec.read_only else \
+            ' (offline tools only: the planner node does not declare it)' \
+            if spec in OFFLINE_SPECS else ''
         lines.append(f'{indent}# {spec.description}{_range_note(spec)}{ro}')
         value = chosen[spec.name]
         if spec.kind == 'strings' and not value:

@@ -34,23 +34,26 @@ import numpy as np
 from scipy.ndimage import label, uniform_filter
 from scipy.sparse import csr_matrix
 
+from .parameters import spec_defaults, TERRAIN_SPECS
+
 _EIGHT = np.ones((3, 3), dtype=bool)
 #: (di, dj) of a column and its eight neighbours, the column itself fifth.
 _NINE = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)], dtype=np.int64)
 
 
 @dataclass(frozen=True)
+@spec_defaults(TERRAIN_SPECS, 'terrain.')
 class TerrainParams:
     """See :data:`parameters.TERRAIN_SPECS`."""
 
-    base_height: float = 0.064
-    min_obstacle_height: float = 0.05
-    floor_cell: float = 0.25
-    floor_max_slope: float = 0.7
-    floor_band: float = 0.15
-    floor_min_area: float = 2.0
-    floor_noise: float = 0.05
-    floor_memory_s: float = 60.0
+    base_height: float
+    min_obstacle_height: float
+    floor_cell: float
+    floor_max_slope: float
+    floor_band: float
+    floor_min_area: float
+    floor_noise: float
+    floor_memory_s: float
 
 
 def ground_mask(points: np.ndarray, position: np.ndarray, rotation: np.ndarray,
