@@ -184,13 +184,15 @@ def test_under_water_the_wavefront_sees_the_slice_at_the_robots_depth(params):
     ball = np.array([2.0, 0.0, -2.0])
     dirs = np.random.default_rng(1).normal(size=(400, 3))
     cloud = ball + 0.4 * dirs / np.linalg.norm(dirs, axis=1)[:, None]
-    high = planner._guide_points(cloud, np.array([0.0, 0.0, -0.5]), 0.0, planar=False)
-    assert len(high) == 0
-    low = planner._guide_points(np.zeros((0, 3)), np.array([0.0, 0.0, -2.0]), 1.0,
+    high = planner.guide.points(planner.config, cloud, np.array([0.0, 0.0, -0.5]), 0.0,
                                 planar=False)
+    assert len(high) == 0
+    low = planner.guide.points(planner.config, np.zeros((0, 3)), np.array([0.0, 0.0, -2.0]),
+                               1.0, planar=False)
     assert len(low) > 50                             # from memory, sliced at -2 +- 0.4
     assert np.linalg.norm(low - ball[:2], axis=1).max() <= 0.4 + 1e-9
-    land = planner._guide_points(cloud, np.array([0.0, 0.0, -2.0]), 2.0, planar=True)
+    land = planner.guide.points(planner.config, cloud, np.array([0.0, 0.0, -2.0]), 2.0,
+                                planar=True)
     assert len(land) > 0 and len(planner.memory.points[0]) == 2   # a new medium: 2-D
 
 
@@ -229,12 +231,12 @@ def test_periodic_replan_waits_for_finish_cycle_and_decides_the_same(params):
     sensor = SimulatedSensor(world)
     planners = [HybridPlanner(cfg), HybridPlanner(cfg)]
     inside = {'plan': False, 'replans': 0}
-    plan_path = planners[0]._guide.path
+    plan_path = planners[0].guide.field.path
 
     def counted(*a, **k):
         inside['replans'] += inside['plan']
         return plan_path(*a, **k)
-    planners[0]._guide.path = counted
+    planners[0].guide.field.path = counted
     for p in planners:
         p.set_goal(world.goal)
     pos, yaw, v, w = world.start.astype(float), float(world.start_yaw), 0.0, 0.0
@@ -245,7 +247,7 @@ def test_periodic_replan_waits_for_finish_cycle_and_decides_the_same(params):
         inside['plan'] = True
         a = planners[0].plan(state, cloud, 'land', limits, 0.1 * k)
         inside['plan'] = False
-        periodic += planners[0]._replan_due is not None
+        periodic += planners[0].guide.pending is not None
         planners[0].finish_cycle()
         b = planners[1].plan(state, cloud, 'land', limits, 0.1 * k)
         np.testing.assert_array_equal(a.command, b.command)

@@ -260,7 +260,7 @@ def test_planner_callbacks_stop_reasons_and_commands(ros):
     plan._on_cloud(points_to_cloud(long_wall, sec_to_stamp(0), 'odom'))
     assert plan._inputs.due        # built by the guard condition's callback, not here
     assert ros.spin_until(lambda: not plan._inputs.due, timeout=2.0)
-    prepared = plan._planner._prepared
+    prepared = plan._planner.views.prepared
     assert prepared is not None and prepared.cloud is plan._obstacle_points(plan._now())
     plan._cycle()
     assert plan._result.obstacle_points == len(prepared.obstacles) > 0
@@ -339,17 +339,17 @@ def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, pa
     a = cloud(1.0)
     assert plan._inputs.due and plan._cycle_points(plan._now()) is a   # nothing built yet
     plan._prepare_obstacles()                       # the guard condition's callback
-    assert plan._planner._prepared.cloud is a and plan._cycle_points(plan._now()) is a
+    assert plan._planner.views.prepared.cloud is a and plan._cycle_points(plan._now()) is a
     b = cloud(1.2)
     # b's set is not built yet: the cycle takes a's (a cycle never builds one itself)
     assert plan._cycle_points(plan._now()) is a
     plan._prepare_obstacles()
-    assert plan._planner._prepared.cloud is b and plan._cycle_points(plan._now()) is b
+    assert plan._planner.views.prepared.cloud is b and plan._cycle_points(plan._now()) is b
     plan._inputs.prepared = (b, plan._now() - 0.6)        # b older than obstacle_timeout now
     c = cloud(1.4)
     assert plan._cycle_points(plan._now()) is c     # then the newest, built in the cycle
     plan._prepare_obstacles()
-    assert not plan._inputs.due and plan._planner._prepared.cloud is c
+    assert not plan._inputs.due and plan._planner.views.prepared.cloud is c
     plan._cloud.stamp -= 1.0        # the cloud goes stale: no points, a set to build again
     plan._inputs.prepared = (c, plan._inputs.prepared[1] - 1.0)
     assert len(plan._cycle_points(plan._now())) == 0 and plan._inputs.due

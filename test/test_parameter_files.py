@@ -62,7 +62,7 @@ def test_offline_tools_accept_a_file_with_the_nodes_own_parameters(tmp_path):
 def test_the_structs_take_every_default_from_the_specs():
     from dataclasses import fields
     from amphibious_planner.core.dynamic_window import DwaParams
-    from amphibious_planner.core.hybrid import PlannerConfig
+    from amphibious_planner.core.config import PlannerConfig
     from amphibious_planner.core.improved_field import ApfParams
     from amphibious_planner.core.medium_detector import DetectorParams
     from amphibious_planner.core.navigation_field import GuideParams

@@ -2,10 +2,11 @@
 
 from dataclasses import replace
 
-from amphibious_planner.core import hybrid
+from amphibious_planner.core import config as planner_configuration
 from amphibious_planner.core.config import medium_limits, planner_config
 from amphibious_planner.core.dynamic_window import RobotState
-from amphibious_planner.core.hybrid import HybridPlanner, PREPARED_SLACK_M
+from amphibious_planner.core.hybrid import HybridPlanner
+from amphibious_planner.core.obstacle_views import PREPARED_SLACK_M
 from amphibious_planner.sim.perception import SimulatedSensor
 from amphibious_planner.tools.bench_worlds import generate
 import numpy as np
@@ -16,12 +17,12 @@ import pytest
 def built(monkeypatch):
     """Count the obstacle sets plan() builds itself."""
     count = {'n': 0}
-    real = hybrid.ObstacleSet
+    real = planner_configuration.ObstacleSet
 
     def counting(*a, **k):
         count['n'] += 1
         return real(*a, **k)
-    monkeypatch.setattr(hybrid, 'ObstacleSet', counting)
+    monkeypatch.setattr(planner_configuration, 'ObstacleSet', counting)
 
     def plan_builds(planner, *args):
         before = count['n']
@@ -53,7 +54,7 @@ def test_prepared_set_decides_like_the_cycle_and_is_used(params, family, medium)
         prepared.prepare_obstacles(cloud, last, medium, limits)     # the pose one cycle ago
         last = pos.copy()
         a = prepared.plan(state, cloud, medium, limits, 0.1 * k)
-        used += a.obstacle_points == len(prepared._prepared.obstacles)
+        used += a.obstacle_points == len(prepared.views.prepared.obstacles)
         b = plain.plan(state, cloud, medium, limits, 0.1 * k)
         np.testing.assert_array_equal(a.command, b.command)
         v, w, vz = (float(c) for c in a.command)
@@ -92,6 +93,6 @@ def test_prepared_set_is_left_when_it_no_longer_covers_the_cycle(params, built):
     assert built(p, state(0.0), cloud, 'land', limits, 0.7)[1] == 1
     # an unknown medium or a non-finite pose prepares nothing
     p.prepare_obstacles(cloud, np.zeros(3), 'unknown', limits)
-    assert p._prepared is None
+    assert p.views.prepared is None
     p.prepare_obstacles(cloud, np.array([np.nan, 0.0, 0.0]), 'land', limits)
-    assert p._prepared is None
+    assert p.views.prepared is None

@@ -5,18 +5,58 @@ The ROS nodes read one snapshot of their parameters per cycle and turn it into t
 frozen structs with the same functions the offline tools use on ``config/*.yaml``.
 """
 
+from dataclasses import dataclass, field
 import math
 from typing import Any, Dict, Mapping, Optional
 
+import numpy as np
+
 from .dynamic_window import DwaParams
 from .dynamics import DynamicLimits, MEDIA
-from .hybrid import PlannerConfig
 from .improved_field import ApfParams
 from .medium_detector import DetectorParams
 from .navigation_field import GuideParams
-from .parameters import (build, FILE_SPECS_BY_SECTION, load_params_file, resolve,
-                         SPECS_BY_SECTION)
+from .obstacles import ObstacleSet
+from .parameters import (build, FILE_SPECS_BY_SECTION, load_params_file, PLANNER_SPECS,
+                         resolve, spec_default, spec_defaults, SPECS_BY_SECTION)
 from .terrain import TerrainParams
+
+
+@dataclass(frozen=True)
+@spec_defaults(PLANNER_SPECS)
+class PlannerConfig:
+    """Everything the planner needs besides the limits; built from the planner YAML."""
+
+    apf: ApfParams = field(default_factory=ApfParams)
+    dwa: DwaParams = field(default_factory=DwaParams)
+    guide: GuideParams = field(default_factory=GuideParams)
+    terrain: TerrainParams = field(default_factory=TerrainParams)
+    robot_radius: float
+    goal_tolerance: float
+    voxel_size: float
+    land_height_band: float
+    unreachable_after_s: float
+    no_progress_timeout_s: float
+    control_period: float = 1.0 / spec_default('control_rate', PLANNER_SPECS)
+
+    def crop_radius(self, limits: DynamicLimits) -> float:
+        """Obstacles beyond this distance cannot affect the APF or any rollout, m."""
+        reach = math.hypot(limits.max_speed, limits.max_heave_speed) * self.dwa.horizon_s
+        return (max(self.apf.rho0, reach + self.dwa.clearance_cap) + self.robot_radius
+                + 2.0 * self.voxel_size)
+
+    def obstacle_set(self, cloud: np.ndarray, centre: np.ndarray, radius: float,
+                     planar: bool) -> ObstacleSet:
+        """
+        Return the planner's view of ``cloud`` within ``radius`` of ``centre``.
+
+        Voxelised at ``voxel_size``, grouped at ``apf.obstacle_merge_distance``; on land
+        (``planar``) the points within ``land_height_band`` of the centre's height,
+        flattened onto it.
+        """
+        return ObstacleSet(cloud, self.voxel_size, self.apf.obstacle_merge_distance,
+                           center=centre, crop_radius=radius,
+                           plane_band=self.land_height_band if planar else None)
 
 
 def planner_config(values: Mapping[str, Any]) -> PlannerConfig:

@@ -5,46 +5,46 @@ One :meth:`HybridPlanner.plan` call is one control cycle, the same in ``simulate
 the ``planner`` node:
 
 1. stop while there is no goal or the medium is unknown (Figure 6: "before the
-   environment is confirmed, the robot is in a static state");
+   environment is confirmed, the robot is in a static state"), and once the goal is
+   reached or given up (:mod:`goal_monitor`);
 2. on land, plan in the horizontal plane through the robot: obstacle points within
    ``land_height_band`` of it are flattened onto that plane and the goal's height is
    ignored; under water, plan in 3-D;
-3. build this cycle's :class:`ObstacleSet` around the robot, unless one was built for
-   this cloud ahead of the cycle (:meth:`HybridPlanner.prepare_obstacles`, which the
-   node calls when a cloud arrives) and still covers the crop radius around the robot;
+3. this cycle's :class:`ObstacleSet` around the robot (:mod:`obstacle_views`: built ahead
+   of the cycle when the cloud arrived, or now);
 4. improved APF: resultant force toward the current target (real or virtual goal); a
    counteraction adds a virtual goal (eq. 18), inside d0 virtual goals are removed;
-5. heading target = ``lookahead`` metres along the resultant force (``dwa`` method: the
-   goal itself);
+5. heading target: the carrot on the wavefront path toward that target
+   (:mod:`guide_follower`), or ``lookahead`` metres along the resultant force without a
+   path (``dwa`` method: the goal itself);
 6. dynamic window under the *active* limits picks the command; it is clamped once more
    to the limits and checked finite before it leaves.
 
-The wavefront path (on land, and under water in the slice at the robot's depth; see
-:mod:`navigation_field`) is replanned every ``guide.replan_period``.  While the stored
-path can still be followed, that periodic replan is not done inside the cycle but put off
-until :meth:`HybridPlanner.finish_cycle`, which the node calls once the command is out
-(odometry -> ``cmd_vel`` latency then never contains a wavefront); a caller that does not
-call it gets the replan at the start of the next :meth:`~HybridPlanner.plan`.  Either way
-the path is built from the same cloud, pose and time, so the decisions do not depend on
-who calls it.  A new target, a robot off the path or a counteraction still replans at once.
+The periodic wavefront replan is put off until :meth:`HybridPlanner.finish_cycle`, which
+the node calls once the command is out (odometry -> ``cmd_vel`` latency then never contains
+a wavefront); a caller that does not call it gets the replan at the start of the next
+:meth:`~HybridPlanner.plan`.  Either way the path is built from the same cloud, pose and
+time, so the decisions do not depend on who calls it.
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 import math
 from typing import Optional, Tuple
 
 import numpy as np
 
+from .config import PlannerConfig
 from .drift import DriftEstimator
-from .dynamic_window import DwaParams, plan_window, RobotState, WindowResult
+from .dynamic_window import plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
-from .improved_field import ApfParams, improved_forces, VirtualGoalManager
-from .navigation_field import (carrot, cell_keys, cell_means, GuideParams, GuidePath,
-                               NavigationField, ObstacleMemory)
+from .goal_monitor import GoalMonitor
+from .guide_follower import GuideFollower
+from .improved_field import improved_forces, VirtualGoalManager
+from .navigation_field import GuidePath, ObstacleMemory
+from .obstacle_views import ObstacleViews
 from .obstacles import ObstacleSet
-from .parameters import PLANNER_SPECS, spec_default, spec_defaults
 from .potentials import FieldForces
-from .terrain import floor_points, FloorMap, ground_level, ground_mask, TerrainParams
+from .terrain import floor_points, FloorMap, ground_level, ground_mask
 
 # Status words (also published on planner/status).
 NO_GOAL = 'no_goal'
@@ -56,63 +56,6 @@ BRAKING = 'no_admissible_trajectory'
 UNREACHABLE = 'goal_unreachable'
 #: Of a longer gap between two planning cycles, only this much counts as planning time, s.
 PLANNING_GAP_S = 1.0
-
-#: Extra crop radius of an obstacle set built ahead of its cycle, m: the robot may move
-#: this far (and the crop radius grow this much with the limits) before the set no longer
-#: covers the crop radius around it (0.23 m/s: 0.65 s).
-PREPARED_SLACK_M = 0.15
-
-
-@dataclass(frozen=True)
-@spec_defaults(PLANNER_SPECS)
-class PlannerConfig:
-    """Everything the planner needs besides the limits; built from the planner YAML."""
-
-    apf: ApfParams = field(default_factory=ApfParams)
-    dwa: DwaParams = field(default_factory=DwaParams)
-    guide: GuideParams = field(default_factory=GuideParams)
-    terrain: TerrainParams = field(default_factory=TerrainParams)
-    robot_radius: float
-    goal_tolerance: float
-    voxel_size: float
-    land_height_band: float
-    unreachable_after_s: float
-    no_progress_timeout_s: float
-    control_period: float = 1.0 / spec_default('control_rate', PLANNER_SPECS)
-
-    def crop_radius(self, limits: DynamicLimits) -> float:
-        """Obstacles beyond this distance cannot affect the APF or any rollout, m."""
-        reach = math.hypot(limits.max_speed, limits.max_heave_speed) * self.dwa.horizon_s
-        return (max(self.apf.rho0, reach + self.dwa.clearance_cap) + self.robot_radius
-                + 2.0 * self.voxel_size)
-
-    def obstacle_set(self, cloud: np.ndarray, centre: np.ndarray, radius: float,
-                     planar: bool) -> ObstacleSet:
-        """
-        Return the planner's view of ``cloud`` within ``radius`` of ``centre``.
-
-        Voxelised at ``voxel_size``, grouped at ``apf.obstacle_merge_distance``; on land
-        (``planar``) the points within ``land_height_band`` of the centre's height,
-        flattened onto it.
-        """
-        return ObstacleSet(cloud, self.voxel_size, self.apf.obstacle_merge_distance,
-                           center=centre, crop_radius=radius,
-                           plane_band=self.land_height_band if planar else None)
-
-
-@dataclass
-class PreparedObstacles:
-    """An obstacle set built ahead of its cycle (:meth:`HybridPlanner.prepare_obstacles`)."""
-
-    cloud: np.ndarray               # the points it was built from (identity is checked)
-    config: 'PlannerConfig'
-    planar: bool
-    centre: np.ndarray              # the pose it was cropped around
-    radius: float                   # its crop radius, m
-    obstacles: ObstacleSet
-    memory_version: int             # the obstacle memory it took remembered cells from
-    seen: Optional[np.ndarray]      # memory-lattice cells the cloud shows
-    remembered: np.ndarray          # the memory cells it added, (K, 3)
 
 
 @dataclass
@@ -134,9 +77,43 @@ class PlanResult:
     guide_path: Optional[GuidePath] = None
 
 
+@dataclass
+class Aim:
+    """Where a cycle heads: the APF's decision and the heading target the window scores."""
+
+    status: str                             # TRACKING, ESCAPING or UNREACHABLE
+    target: np.ndarray                      # the goal or the virtual goal in force
+    heading_target: Optional[np.ndarray]    # None when the goal was given up
+    virtual: Optional[np.ndarray] = None    # the virtual goal, if one is the target
+    forces: Optional[FieldForces] = None
+    path: Optional[GuidePath] = None
+
+
+@dataclass
+class PlanningClock:
+    """
+    Clock time less the time the planner was not planning.
+
+    A gap between two planning cycles counts up to :data:`PLANNING_GAP_S`: a forward jump
+    of the clock, or a robot held stopped (stale data, no goal), does not run down the
+    give-up timers (``unreachable_after_s``, ``no_progress_timeout_s``) or the virtual
+    goals' progress window.  Without gaps it is the clock time itself.
+    """
+
+    last: Optional[float] = None        # clock time of the last planning cycle
+    paused: float = 0.0                 # clock time not spent planning, s
+
+    def time(self, t: float) -> float:
+        """Return the planning time of a cycle at clock time ``t``."""
+        if self.last is not None and t - self.last > PLANNING_GAP_S:
+            self.paused += t - self.last - PLANNING_GAP_S
+        self.last = t
+        return t - self.paused
+
+
 class HybridPlanner:
     """
-    Stateful planner: holds the goal and the virtual-goal memory between cycles.
+    Stateful planner: the goal, the virtual goals, the obstacle memory and the guide.
 
     :param config: gains, sampling and geometry.
     :param use_apf: True for the paper's hybrid method, False for the plain dynamic window
@@ -146,27 +123,37 @@ class HybridPlanner:
     def __init__(self, config: PlannerConfig, use_apf: bool = True):
         self.config = config
         self.use_apf = use_apf
-        self.goal: Optional[np.ndarray] = None
-        self.goal_done = False
-        self.unreachable: Optional[str] = None      # why the goal was given up
-        self._blocked_since: Optional[float] = None
-        self._best_goal_dist = np.inf
-        self._best_t: Optional[float] = None
-        self._planned_t: Optional[float] = None     # clock time of the last planning cycle
+        self.monitor = GoalMonitor()
+        self.clock = PlanningClock()
         self._last_command: Optional[Tuple[float, np.ndarray]] = None   # (t, command)
-        self._paused = 0.0                          # clock time not spent planning, s
         self.vgm = VirtualGoalManager(config.apf)
         self._travelled = 0.0
         self._last_q: Optional[np.ndarray] = None
-        self._guide = NavigationField()
-        self.memory = ObstacleMemory()
         self._last_to_go: Optional[float] = None
-        self._guide_last = None
-        self._replan_due = None     # (cloud, q, t, target): the put-off periodic replan
-        self._fresh_memory = False  # the stored path's memory news is not read yet
-        self._prepared: Optional[PreparedObstacles] = None
+        self.memory = ObstacleMemory()
         self.floor = FloorMap()
+        self.guide = GuideFollower(self.memory, self.floor)
+        self.views = ObstacleViews(self.memory, self.floor)
         self.drift = DriftEstimator(config.dwa.drift_time_constant, config.dwa.drift_max_speed)
+
+    @property
+    def goal(self) -> Optional[np.ndarray]:
+        """Return the goal, (3,) odometry frame, or None."""
+        return self.monitor.goal
+
+    @property
+    def goal_done(self) -> bool:
+        """Tell whether the goal was reached (until a new goal)."""
+        return self.monitor.done
+
+    @property
+    def unreachable(self) -> Optional[str]:
+        """Return why the goal was given up, or None."""
+        return self.monitor.unreachable
+
+    @unreachable.setter
+    def unreachable(self, why: Optional[str]) -> None:
+        self.monitor.unreachable = why
 
     def set_config(self, config: PlannerConfig) -> None:
         """Swap in a new configuration as a whole (takes effect next cycle)."""
@@ -183,31 +170,9 @@ class HybridPlanner:
         self.memory.clear()
         self.floor.clear()
         self.drift.reset()
-        self._blocked_since = None
-        self._best_t = None
-        self._planned_t = None
-        self._paused = 0.0
-        self._forget_path()
-
-    def _planning_time(self, t: float) -> float:
-        """
-        Return the clock time ``t`` less the time the planner was not planning.
-
-        A gap between two planning cycles counts up to ``PLANNING_GAP_S``: a forward jump of
-        the clock, or a robot held stopped (stale data, no goal), does not run down the
-        give-up timers (``unreachable_after_s``, ``no_progress_timeout_s``) or the virtual
-        goals' progress window.  Without gaps it is ``t`` itself.
-        """
-        last = self._planned_t
-        if last is not None and t - last > PLANNING_GAP_S:
-            self._paused += t - last - PLANNING_GAP_S
-        self._planned_t = t
-        return t - self._paused
-
-    def _forget_path(self) -> None:
-        self._guide_last = None
-        self._replan_due = None
-        self._fresh_memory = False
+        self.monitor.reset_clock()
+        self.clock = PlanningClock()
+        self.guide.forget()
 
     def terrain_filter(self, points: np.ndarray, sensor: np.ndarray, position: np.ndarray,
                        rotation: np.ndarray, medium: str, t: float,
@@ -259,109 +224,12 @@ class HybridPlanner:
         """
         Build the obstacle set of the coming cycles now, when ``cloud`` arrives.
 
-        It is cropped :data:`PREPARED_SLACK_M` wider than the crop radius around
-        ``position`` (the latest pose).  :meth:`plan` uses it when it is given this same
-        array (``is``), the medium and configuration are the same, and the crop radius
-        around the robot then still lies inside (on land, at the same height); otherwise
-        it builds its own.  The only difference to a set built in the cycle is beyond the
-        crop radius, where no point changes a distance that matters: obstacles whose
-        points join out there are grouped as one.
+        :meth:`plan` uses it when it is given this same array (``is``) and it still covers
+        the crop radius around the robot (:meth:`ObstacleViews.for_cycle`).
 
         :return: whether a set was built (not for an unknown medium or a non-finite pose).
         """
-        self._prepared = None
-        if medium not in ('land', 'water'):
-            return False
-        cfg = self.config
-        planar = medium == 'land'
-        centre = np.asarray(position, dtype=float).reshape(3).copy()
-        if not np.isfinite(centre).all():
-            return False
-        radius = cfg.crop_radius(limits) + PREPARED_SLACK_M
-        points = np.asarray(cloud, dtype=float).reshape(-1, 3)
-        seen = self._seen_cells(points, centre, planar)
-        remembered = self._remembered(seen, centre, radius, planar)
-        self._prepared = PreparedObstacles(
-            cloud, cfg, planar, centre, radius,
-            self._obstacle_set(points, centre, radius, planar, remembered),
-            self.memory.version, seen, remembered)
-        return True
-
-    def _obstacle_set(self, cloud: np.ndarray, centre: np.ndarray, radius: float,
-                      planar: bool, remembered: Optional[np.ndarray] = None) -> ObstacleSet:
-        """
-        Build an obstacle set of ``cloud`` within ``radius`` of ``centre``.
-
-        With ``dwa.remember_obstacles`` the cells the obstacle memory holds there that
-        the cloud does not show join it (:meth:`_remembered`; a sensor with a field of view
-        and shadows would otherwise forget a wall it turned away from); cells the cloud
-        shows are the cloud's alone, so with a sensor that sees everything in range nothing
-        changes.
-        """
-        cfg = self.config
-        if remembered is None:
-            remembered = self._remembered(self._seen_cells(cloud, centre, planar), centre,
-                                          radius, planar)
-        if len(remembered):
-            cloud = np.concatenate([cloud, remembered])
-        return cfg.obstacle_set(cloud, centre, radius, planar)
-
-    def _seen_cells(self, cloud: np.ndarray, centre: np.ndarray,
-                    planar: bool) -> Optional[np.ndarray]:
-        """Sorted memory-lattice keys of the cells the cloud shows (None: nothing to add)."""
-        mem = self.memory
-        if not self.config.dwa.remember_obstacles or not len(mem) or \
-                mem.points.shape[1] != (2 if planar else 3):
-            return None
-        sub = np.asarray(cloud, float).reshape(-1, 3)
-        if planar:
-            sub = sub[np.abs(sub[:, 2] - centre[2]) <= self.config.land_height_band]
-            return np.unique(cell_keys(sub[:, :2], self.config.voxel_size))
-        return np.unique(cell_keys(sub, self.config.voxel_size))
-
-    def _remembered(self, seen: Optional[np.ndarray], centre: np.ndarray, radius: float,
-                    planar: bool) -> np.ndarray:
-        """Memory cells within ``radius`` of ``centre`` not among ``seen``, (K, 3)."""
-        mem = self.memory
-        dim = 2 if planar else 3
-        if seen is None or not len(mem) or mem.points.shape[1] != dim:
-            return np.zeros((0, 3))
-        d = mem.points - centre[None, :dim]
-        near = np.einsum('ij,ij->i', d, d) <= radius * radius
-        keys = mem.keys[near]
-        pos = np.minimum(np.searchsorted(seen, keys), max(len(seen) - 1, 0))
-        unseen = (seen[pos] != keys) if len(seen) else np.ones(len(keys), dtype=bool)
-        pts = mem.points[near][unseen]
-        if planar:
-            return np.hstack([pts, np.full((len(pts), 1), centre[2])])
-        if len(pts):
-            pts = np.compress(~self.floor.lies_on(pts, centre, radius, self.config.terrain),
-                              pts, axis=0)
-        return pts
-
-    def _prepared_set(self, cloud, q: np.ndarray, planar: bool,
-                      limits: DynamicLimits) -> Optional[ObstacleSet]:
-        """Return the set :meth:`prepare_obstacles` built if it serves this cycle, else None."""
-        p = self._prepared
-        if p is None or p.cloud is not cloud or p.config is not self.config or \
-                p.planar != planar:
-            return None
-        d = q - p.centre
-        if planar:
-            if abs(float(d[2])) > 1e-9:      # flattened onto its own height
-                return None
-            off = math.hypot(float(d[0]), float(d[1]))
-        else:
-            off = float(np.linalg.norm(d))
-        if off + self.config.crop_radius(limits) > p.radius:
-            return None
-        if p.memory_version != self.memory.version:
-            # the memory changed since: the set serves if what it adds is still the same
-            now = self._remembered(p.seen, p.centre, p.radius, planar)
-            if now.shape != p.remembered.shape or not np.array_equal(now, p.remembered):
-                return None
-            p.memory_version = self.memory.version
-        return p.obstacles
+        return self.views.prepare(self.config, cloud, position, medium, limits)
 
     def finish_cycle(self) -> None:
         """
@@ -369,28 +237,14 @@ class HybridPlanner:
 
         Cheap when nothing is due; :meth:`plan` calls it first in case the caller did not.
         """
-        due, self._replan_due = self._replan_due, None
-        if due is not None:
-            self._replan(*due)
-            self._fresh_memory = True
+        self.guide.finish(self.config)
 
     def set_goal(self, goal: Optional[np.ndarray]) -> None:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
-        self.goal_done = False
-        if goal is None:
-            self.goal = None
-            return
-        goal = np.asarray(goal, dtype=float).reshape(3)
-        if not np.isfinite(goal).all():
-            raise ValueError(f'goal must be finite, got {goal.tolist()}')
-        self.goal = goal
-        self.vgm.set_goal(goal)
-        self._guide.forget()
-        self._forget_path()
-        self.unreachable = None
-        self._blocked_since = None
-        self._best_goal_dist = np.inf
-        self._best_t = None
+        if self.monitor.new_goal(goal):
+            self.vgm.set_goal(self.monitor.goal)
+            self.guide.field.forget()
+            self.guide.forget()
 
     def plan(self, state: RobotState, cloud: np.ndarray, medium: str,
              limits: DynamicLimits, t: float) -> PlanResult:
@@ -412,7 +266,7 @@ class HybridPlanner:
 
     def _cycle(self, state: RobotState, cloud: np.ndarray, medium: str,
                limits: DynamicLimits, t: float) -> PlanResult:
-        """Plan one cycle (see plan); the drift estimator is told the command by plan."""
+        """Plan one cycle (Figure 6; see plan); the drift estimator is told the command by plan."""
         self.finish_cycle()
         cfg = self.config
         zero = np.zeros(3)
@@ -420,95 +274,103 @@ class HybridPlanner:
             return PlanResult(zero, NO_GOAL, medium)
         if medium not in ('land', 'water'):
             return PlanResult(zero, MEDIUM_UNKNOWN, medium)
-        drift = None
-        if medium == 'water':
-            if self.drift.update(state.yaw, state.v, state.sway, t).any():
-                drift = self.drift.velocity
-                # the window and the rollouts work in the fins' speed through the water
-                state = replace(state, v=self.drift.through_water(state.yaw, state.v))
-        else:
-            self.drift.reset()          # the ground holds the body: no current on land
+        state, drift = self._through_water(state, medium, t)
         q = np.asarray(state.position, dtype=float)
         goal_dist = float(np.linalg.norm(q - self.goal))
-        if self.goal_done or goal_dist <= cfg.goal_tolerance:
-            # Reached is final until a new goal: drifting out of the tolerance while the
-            # robot comes to rest must not restart the approach.
-            self.goal_done = True
+        if self.monitor.reached(goal_dist, cfg.goal_tolerance):
             return PlanResult(zero, GOAL_REACHED, medium, goal_distance=goal_dist)
         if self.unreachable is not None:
             return PlanResult(zero, UNREACHABLE, medium, goal_distance=goal_dist)
-
         if self._last_q is not None:
             self._travelled += float(np.linalg.norm(q - self._last_q))
         self._last_q = q.copy()
         planar = medium == 'land'
-        obstacles = self._prepared_set(cloud, q, planar, limits)
+        obstacles = self.views.for_cycle(cfg, cloud, q, planar, limits)
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()
         if planar:
             goal[2] = q[2]
         if obstacles is None:
-            obstacles = self._obstacle_set(cloud, q, cfg.crop_radius(limits), planar)
-
-        status = TRACKING
-        forces = None
-        virtual = None
-        target = goal
-        path = None
-        tp = self._planning_time(t)
-        if self.use_apf:
-            guide_on = cfg.guide.enabled and (planar or cfg.guide.water_slice > 0.0)
-            if guide_on:
-                path = self._guide_follow(cloud, q, t, self.vgm.target_for(q, planar),
-                                          planar)
-            forces, decision = self._field(q, goal, obstacles, tp, planar, path)
-            target = decision.target
-            virtual = target.copy() if decision.virtual else None
-            if decision.exhausted:
-                self.unreachable = 'every virtual goal used'
-            if decision.exhausted or self._give_up(q, goal, goal_dist, cloud, planar, path,
-                                                   virtual is None, tp):
-                return PlanResult(zero, UNREACHABLE, medium, target=target, forces=forces,
-                                  obstacle_points=len(obstacles),
+            obstacles = self.views.build(cfg, cloud, q, cfg.crop_radius(limits), planar)
+        tp = self.clock.time(t)
+        if not self.use_apf:
+            aim = Aim(TRACKING, goal, goal)
+        else:
+            aim = self._aim(q, goal, goal_dist, cloud, obstacles, planar, t, tp)
+            if aim.status == UNREACHABLE:
+                return PlanResult(zero, UNREACHABLE, medium, target=aim.target,
+                                  forces=aim.forces, obstacle_points=len(obstacles),
                                   obstacle_count=obstacles.obstacle_count,
                                   goal_distance=goal_dist, escapes=self.vgm.escapes)
-            if decision.virtual:
-                status = ESCAPING
-            if guide_on and decision.counteracted:
-                path = self._guide_follow(cloud, q, t, target, planar, replan=True)
-            if path is not None:
-                aim = carrot(path, target[:2], cfg.dwa.lookahead, cfg.robot_radius)
-                if np.allclose(aim, target[:2]):
-                    heading_target = target
-                else:
-                    z = _aim_height(q, target, aim, path, planar, cfg.guide.max_glide_slope)
-                    heading_target = np.array([aim[0], aim[1], z])
-            else:
-                heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
-        else:
-            heading_target = goal
+        window = self._window(state, limits, obstacles, aim, planar, drift, t)
+        return PlanResult(clamp_command(window.command, limits, planar),
+                          BRAKING if window.index < 0 else aim.status, medium,
+                          target=aim.target, heading_target=aim.heading_target,
+                          virtual_goal=aim.virtual, forces=aim.forces, window=window,
+                          obstacle_points=len(obstacles),
+                          obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
+                          escapes=self.vgm.escapes, guide_path=aim.path)
 
+    def _through_water(self, state: RobotState, medium: str, t: float):
+        """Return (the state the window works in, the estimated current or None)."""
+        if medium != 'water':
+            self.drift.reset()          # the ground holds the body: no current on land
+            return state, None
+        if not self.drift.update(state.yaw, state.v, state.sway, t).any():
+            return state, None
+        # the window and the rollouts work in the fins' speed through the water
+        return replace(state, v=self.drift.through_water(state.yaw, state.v)), \
+            self.drift.velocity
+
+    def _aim(self, q: np.ndarray, goal: np.ndarray, goal_dist: float, cloud: np.ndarray,
+             obstacles: ObstacleSet, planar: bool, t: float, tp: float) -> Aim:
+        """
+        Return where the cycle heads (steps 4 and 5); status UNREACHABLE: the goal is given up.
+
+        :param t: clock time (the guide's); :param tp: planning time (the APF's, the
+            give-up timers').
+        """
+        cfg = self.config
+        guide_on = cfg.guide.enabled and (planar or cfg.guide.water_slice > 0.0)
+        path = None
+        if guide_on:
+            path = self.guide.follow(cfg, cloud, q, t, self.vgm.target_for(q, planar), planar)
+        forces, decision = self._field(q, goal, obstacles, tp, planar, path)
+        target = decision.target
+        virtual = target.copy() if decision.virtual else None
+        if decision.exhausted:
+            self.unreachable = 'every virtual goal used'
+        if decision.exhausted or self.monitor.give_up(cfg, goal, goal_dist, cloud, planar,
+                                                      path, virtual is None, tp):
+            return Aim(UNREACHABLE, target, None, forces=forces)
+        if guide_on and decision.counteracted:
+            path = self.guide.follow(cfg, cloud, q, t, target, planar, replan=True)
+        if path is not None:
+            heading_target = self.guide.heading_target(cfg, path, q, target, planar)
+        else:
+            heading_target = _along(q, forces.total, target, cfg.dwa.lookahead)
+        return Aim(ESCAPING if decision.virtual else TRACKING, target, heading_target,
+                   virtual, forces, path)
+
+    def _window(self, state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
+                aim: Aim, planar: bool, drift: Optional[np.ndarray],
+                t: float) -> WindowResult:
+        """Run the dynamic window toward the aim's heading target (step 6)."""
+        cfg = self.config
         # A rollout that passes through the target itself needs no bearing score.
-        if heading_target is not target:
+        if aim.heading_target is not aim.target:
             arrive = 0.0
-        elif virtual is None:
+        elif aim.virtual is None:
             arrive = 0.5 * cfg.goal_tolerance
         else:
             arrive = cfg.apf.virtual_goal_tolerance
+        q = np.asarray(state.position, dtype=float)
         floor = None if planar else self.floor.local(q, cfg.crop_radius(limits))
-        result = plan_window(state, limits, obstacles, heading_target, cfg.dwa,
-                             cfg.control_period, cfg.robot_radius, planar,
-                             arrive_radius=arrive, floor=floor,
-                             floor_offset=cfg.terrain.base_height, drift=drift,
-                             last_command=self._setpoint(t))
-        command = clamp_command(result.command, limits, planar)
-        if result.index < 0:
-            status = BRAKING
-        return PlanResult(command, status, medium, target=target,
-                          heading_target=heading_target, virtual_goal=virtual,
-                          forces=forces, window=result, obstacle_points=len(obstacles),
-                          obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
-                          escapes=self.vgm.escapes, guide_path=path)
+        return plan_window(state, limits, obstacles, aim.heading_target, cfg.dwa,
+                           cfg.control_period, cfg.robot_radius, planar,
+                           arrive_radius=arrive, floor=floor,
+                           floor_offset=cfg.terrain.base_height, drift=drift,
+                           last_command=self._setpoint(t))
 
     def _setpoint(self, t: float) -> Optional[np.ndarray]:
         """
@@ -521,125 +383,6 @@ class HybridPlanner:
         if last is None or not 0.0 < t - last[0] <= 1.5 * self.config.control_period:
             return None
         return last[1]
-
-    def _give_up(self, q: np.ndarray, goal: np.ndarray, goal_dist: float, cloud: np.ndarray,
-                 planar: bool, path: Optional[GuidePath], to_goal: bool, t: float) -> bool:
-        """
-        Decide that the goal is unreachable (latched until a new goal); sets the reason.
-
-        * the goal is within the robot radius of an obstacle point (the robot cannot stand
-          there), or on land the wavefront toward the real goal can reach it only through
-          cells where the robot would touch (enclosed), continuously for
-          ``unreachable_after_s``;
-        * or the distance to the goal has not improved by 0.1 m for
-          ``no_progress_timeout_s`` (any trap the above cannot see).
-        """
-        cfg = self.config
-        if self._best_t is None or t < self._best_t or goal_dist < self._best_goal_dist - 0.1:
-            self._best_goal_dist, self._best_t = min(goal_dist, self._best_goal_dist), t
-        elif t - self._best_t >= cfg.no_progress_timeout_s:
-            self.unreachable = (f'no progress toward the goal for '
-                                f'{cfg.no_progress_timeout_s:.0f} s')
-            return True
-        # Only a goal near the robot can be seen occupied (a 100 000-point cloud costs
-        # ~1.5 ms to test; sensors see a few metres).
-        blocked = goal_dist <= cfg.guide.radius + cfg.robot_radius and _goal_occupied(
-            cloud, goal, cfg.robot_radius, cfg.land_height_band if planar else None)
-        if not blocked and planar and path is not None and to_goal and \
-                np.linalg.norm(path.points[-1] - goal[:2]) < path.resolution:
-            # Cells next to the goal are the exact test's business (grid quantisation
-            # must not turn a goal beside an obstacle into an unreachable one).
-            pts = path.points[np.linalg.norm(path.points - goal[None, :2], axis=1)
-                              > cfg.goal_tolerance + 2.0 * path.resolution]
-            c = path.clearance_at(pts) < cfg.dwa.safety_margin
-            first_free = int(np.argmin(c)) if (~c).any() else len(c)
-            blocked = bool(c[first_free:].any())
-        if not blocked:
-            self._blocked_since = None
-            return False
-        if self._blocked_since is None or t < self._blocked_since:
-            self._blocked_since = t
-        if t - self._blocked_since >= cfg.unreachable_after_s:
-            self.unreachable = ('the goal is inside an obstacle or enclosed (seen for '
-                                f'{cfg.unreachable_after_s:.1f} s)')
-            return True
-        return False
-
-    def _guide_points(self, cloud: np.ndarray, q: np.ndarray, t: float,
-                      planar: bool) -> np.ndarray:
-        """
-        Return the wavefront's view, (K, 2): voxel means of the cloud and memory in the slice.
-
-        On land the slice (``land_height_band``) is taken before the memory, which then
-        holds the flattened points; under water the memory holds 3-D means and the slice
-        (``guide.water_slice``) is taken at the robot's depth now, so obstacles seen above
-        or below while it dived do not close a passage at its present depth.
-        """
-        cfg = self.config
-        g = cfg.guide
-        reach = g.radius + g.resolution
-        # cell_means crops to 2 * reach around the robot, non-finite points included
-        if planar:
-            band = np.abs(cloud[:, 2] - q[2]) <= cfg.land_height_band
-            pts = np.compress(band, cloud, axis=0)[:, :2]    # (see obstacles._crop)
-            centre = q[:2]
-        else:
-            pts, centre = cloud, q
-        if g.memory_s <= 0.0:
-            pts = cell_means(pts, cfg.voxel_size, centre, 2.0 * reach)[1]
-        else:
-            pts = self.memory.update(pts, t, centre, cfg.voxel_size, g.memory_s, reach,
-                                     height=float(q[2]), band=cfg.land_height_band)
-        if planar:
-            return pts
-        pts = np.compress(np.abs(pts[:, 2] - q[2]) <= g.water_slice, pts, axis=0)
-        # what the floor seen since (from other sides, closer) shows to be the bottom
-        if len(pts):
-            pts = np.compress(~self.floor.lies_on(pts, q, 2.0 * reach, cfg.terrain), pts,
-                              axis=0)
-        return pts[:, :2]
-
-    def _guide_follow(self, cloud: np.ndarray, q: np.ndarray, t: float, target: np.ndarray,
-                      planar: bool, replan: bool = False) -> Optional[GuidePath]:
-        """
-        Return the wavefront path toward ``target``, replanned every ``guide.replan_period``.
-
-        In between, the stored path is followed from the robot's nearest point on it; a
-        new target, a clock jump or a robot more than two cells off the path replans at
-        once, and so does a change of medium.  When the period is over but the stored path
-        can still be followed, it is followed this cycle and the replan is left to
-        :meth:`finish_cycle`.
-        """
-        cfg = self.config
-        g = cfg.guide
-        last = self._guide_last
-        if not replan and last is not None:
-            path, t_plan, aim, last_planar = last
-            if t_plan <= t and last_planar == planar and \
-                    np.linalg.norm(aim - target[:2]) <= g.resolution:
-                follow = _remaining(path, q[:2], target[:2], 2.0 * g.resolution,
-                                    cfg.dwa.safety_margin)
-                if follow is not None:
-                    if self._fresh_memory:
-                        self._fresh_memory = False  # news of the put-off replan: read now
-                    else:
-                        self.memory.learned = 0
-                    if t >= t_plan + g.replan_period:
-                        self._replan_due = (cloud, q.copy(), t, target.copy(), planar)
-                    return follow
-        self._replan_due = None
-        self._fresh_memory = False
-        return self._replan(cloud, q, t, target, planar)
-
-    def _replan(self, cloud: np.ndarray, q: np.ndarray, t: float,
-                target: np.ndarray, planar: bool) -> Optional[GuidePath]:
-        """Build and store the wavefront path from ``q`` toward ``target`` (time ``t``)."""
-        cfg = self.config
-        points = self._guide_points(cloud, q, t, planar)
-        path = self._guide.path(points, q[:2], target[:2], cfg.robot_radius, cfg.apf.rho0,
-                                cfg.guide, cfg.dwa.safety_margin)
-        self._guide_last = None if path is None else (path, t, target[:2].copy(), planar)
-        return path
 
     def _field(self, q: np.ndarray, goal: np.ndarray, obstacles: ObstacleSet, t: float,
                planar: bool, path: Optional[GuidePath] = None):
@@ -663,7 +406,7 @@ class HybridPlanner:
                 to_go = math.hypot(to_go, float(current[2] - q[2]))
             last = self._last_to_go
             grew = last is not None and to_go > last + 1e-3
-            rebase = grew and (self.memory.learned > 0 or cfg.guide.memory_s <= 0.0
+            rebase = grew and (self.guide.learned > 0 or cfg.guide.memory_s <= 0.0
                                and to_go > last + 0.5)
         self._last_to_go = to_go
         decision = self.vgm.decide(q, t, forces, clearance_of, planar, self._travelled, to_go,
@@ -671,53 +414,6 @@ class HybridPlanner:
         if decision.counteracted and decision.virtual:
             forces = improved_forces(q, decision.target, goal, nearest, p, r)
         return forces, decision
-
-
-def _goal_occupied(cloud: np.ndarray, goal: np.ndarray, radius: float,
-                   band: Optional[float]) -> bool:
-    """Tell whether an obstacle point lies within ``radius`` of the goal (planar on land)."""
-    d = cloud - goal[None, :]
-    near = (np.abs(d[:, 0]) < radius) & (np.abs(d[:, 1]) < radius)
-    near &= (np.abs(d[:, 2]) <= band) if band is not None else (np.abs(d[:, 2]) < radius)
-    if not near.any():
-        return False
-    d = d[near]
-    if band is not None:
-        d = d[:, :2]
-    return bool((np.einsum('ij,ij->i', d, d) < radius * radius).any())
-
-
-def _remaining(path: GuidePath, q_xy: np.ndarray, target_xy: np.ndarray, max_offset: float,
-               margin: float) -> Optional[GuidePath]:
-    """Return the rest of ``path`` from the robot's nearest point; None if it strayed."""
-    d = np.linalg.norm(path.points - q_xy[None, :], axis=1)
-    i = int(np.argmin(d))
-    if d[i] > max_offset:
-        return None
-    pts = np.vstack([q_xy[None, :], path.points[i + 1:]])
-    to_go = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
-                  + np.linalg.norm(pts[-1] - target_xy))
-    blocked = bool(path.clearance_at(q_xy[None, :])[0] < margin)
-    return GuidePath(pts, to_go, blocked, path.clearance, path.origin, path.resolution)
-
-
-def _aim_height(q: np.ndarray, target: np.ndarray, aim_xy: np.ndarray, path: GuidePath,
-                planar: bool, glide: float = math.inf) -> float:
-    """
-    Height of a heading target on the wavefront path.
-
-    On land the robot's own; under water the target's depth is approached evenly along the
-    remaining path (the slope of the straight line there), so the wavefront steers in the
-    horizontal plane and the depth follows; no steeper than ``glide`` (rise over run,
-    ``guide.max_glide_slope``), so that a forward sonar sees where the fish is diving to
-    before it gets there.
-    """
-    if planar:
-        return float(q[2])
-    ahead = float(np.linalg.norm(np.asarray(aim_xy, float) - q[:2]))
-    share = min(1.0, ahead / max(path.length_to_go, 1e-6))
-    rise = share * (target[2] - q[2])
-    return float(q[2] + min(max(rise, -glide * ahead), glide * ahead))
 
 
 def _along(q: np.ndarray, force: np.ndarray, target: np.ndarray,

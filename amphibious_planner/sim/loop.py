@@ -26,9 +26,9 @@ import numpy as np
 from .perception import SimulatedSensor
 from .profiles import make_rig, PROFILES
 from .world import World
-from ..core.config import detector_params, medium_limits, planner_config
+from ..core.config import detector_params, medium_limits, planner_config, PlannerConfig
 from ..core.dynamics import LimitBlender
-from ..core.hybrid import GOAL_REACHED, HybridPlanner, PlannerConfig, UNREACHABLE
+from ..core.hybrid import GOAL_REACHED, HybridPlanner, UNREACHABLE
 from ..core.improved_field import improved_forces, ProgressMonitor, VirtualGoalManager
 from ..core.medium_detector import MediumDetector, UNKNOWN
 from ..core.potentials import traditional_forces
