@@ -1,5 +1,5 @@
 # Per-medium dynamic limits for the dynamics_server (and the offline tools).
-# Speeds and yaw rates: paper Table 1. Accelerations: README "Dynamics" (a = v_max^2 / lambda).
+# Speeds and yaw rates: paper Table 1. Accelerations: docs/paper.md "Accelerations" (a = v_max^2 / lambda).
 # active.* are the server's output (the blended set in force), not settable here.
 # Generated from amphibious_planner/core/parameters.py: python -m amphibious_planner.core.parameters --write config
 /**:

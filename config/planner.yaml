@@ -1,6 +1,6 @@
 # Planner parameters (ros2 run amphibious_planner planner --ros-args --params-file ...).
 # The offline tools (simulate, paper) load this same file. Ranges are enforced.
-# Defaults follow the paper (Table 2) where it gives a value; README explains the rest.
+# Defaults follow the paper (Table 2) where it gives a value; docs/paper.md and the descriptions explain the rest.
 # Generated from amphibious_planner/core/parameters.py: python -m amphibious_planner.core.parameters --write config
 /**:
   ros__parameters:
@@ -79,7 +79,7 @@
       # Score with exact clearances of every rollout point instead of cell-accurate ones (collision decisions are exact either way); slower (bench step). (offline tools only: the planner node does not declare it)
       exact_clearance: false
     guide:
-      # Hybrid planner: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (README, "Wavefront guidance"); false = the paper's force only.
+      # Hybrid planner: follow the shortest path of a local wavefront over the obstacle cost instead of the bare resultant force (docs/design.md, "Wavefront guidance"); false = the paper's force only.
       enabled: true
       # Half side of the wavefront grid centred on the robot, m (about the sensor range). [0.5 .. 20]
       radius: 4.0

@@ -146,7 +146,7 @@ def test_planner_and_dynamics_server_restarts(loop):
     # stop delivering a topic of a subscriber that died this way to every other
     # subscriber, eProsima/Fast-DDS#5469: the clouds, and once in a loaded full-suite run
     # the clock; the planner then stands on obstacles_stale or no_clock, which the test
-    # allows if it never drove meanwhile.  README "Known limits".)
+    # allows if it never drove meanwhile.  docs/design.md, "Known limits".)
     procs.kill('planner', signal.SIGKILL)
     n_status = len(rec.statuses)
     n_cmd_wall = len(rec.cmd_wall)

@@ -94,7 +94,8 @@ def test_fade_vanishes_at_goal_and_is_one_outside_d0():
 
 
 def test_goal_beside_obstacle_is_minimum_of_improved_field_not_traditional():
-    # DESIGN.md: obstacle 0.3 m from the goal; the constant pull 45 < push 130.
+    # the goal beside an obstacle: obstacle 0.3 m from the goal; the constant pull 45 < push
+    # 130.
     goal = np.zeros(3)
     obstacle = np.array([[0.3, 0.0, 0.0]])
     p = ApfParams()

@@ -18,7 +18,7 @@ Eq. 19 as printed has a slip in its y line ("v y_{t-dt} + dt cos beta"); the mod
 is the unicycle with heave that eq. 19 describes: x += v dt cos(theta), y += v dt sin(theta),
 z += v_z dt, theta += omega dt.  Eq. 22's bound on omega, omega <= sqrt(2 dist
 omega_b), mixes metres into an angular rate; rotating in place cannot bring a disc robot
-into contact, so only the translational braking bound is imposed (documented in README).
+into contact, so only the translational braking bound is imposed (docs/paper.md).
 """
 
 from dataclasses import dataclass, replace

@@ -37,7 +37,7 @@ class DynamicLimits:
 
     @staticmethod
     def for_medium(medium: str) -> 'DynamicLimits':
-        """Return the default (paper Table 1 + README) set of ``medium``."""
+        """Return the default (paper Table 1 + docs/paper.md) set of ``medium``."""
         return DynamicLimits(**LIMIT_DEFAULTS[medium])
 
     @staticmethod

@@ -30,7 +30,7 @@ length instead of the straight-line distance.
 Under water the same grid is built in the horizontal plane from the obstacle points within
 ``guide.water_slice`` of the robot's depth (the memory holds 3-D voxel means and is sliced
 at the present depth); the planner approaches the target's depth along the route and the
-dynamic window checks every rollout in 3-D (README, "Wavefront guidance").
+dynamic window checks every rollout in 3-D (docs/design.md, "Wavefront guidance").
 """
 
 from dataclasses import dataclass

@@ -166,8 +166,8 @@ DWA_SPECS: Tuple[ParamSpec, ...] = (
 GUIDE_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('guide.enabled', True,
               'Hybrid planner: follow the shortest path of a local wavefront over '
-              'the obstacle cost instead of the bare resultant force (README, "Wavefront '
-              'guidance"); false = the paper\'s force only.', 'bool'),
+              'the obstacle cost instead of the bare resultant force (docs/design.md, '
+              '"Wavefront guidance"); false = the paper\'s force only.', 'bool'),
     _f('guide.radius', 4.0, 0.5, 20.0,
        'Half side of the wavefront grid centred on the robot, m (about the sensor range).'),
     _f('guide.resolution', 0.1, 0.01, 1.0, 'Cell size of the wavefront grid, m.'),
@@ -256,10 +256,11 @@ LIMIT_FIELDS = ('max_speed', 'min_speed', 'max_yaw_rate', 'max_accel', 'max_dece
                 'max_yaw_accel', 'max_heave_speed', 'max_heave_accel')
 
 #: Defaults per medium.  Speeds and yaw rates: paper Table 1.  Accelerations are not in the
-#: paper; they follow from the fin's travelling wave (README, "Dynamics"): a new gait takes
-#: one wave period T = lambda / v_max to build up, so a = v_max / T = v_max^2 / lambda and
-#: alpha = w_max / T, with lambda = 0.20 m.  On land Coulomb friction (mu = 0.85) stops the
-#: fin at twice the rate it speeds up; in water the robot glides, braking = accelerating.
+#: paper; they follow from the fin's travelling wave (docs/paper.md, "Accelerations"): a new
+#: gait takes one wave period T = lambda / v_max to build up, so a = v_max / T =
+#: v_max^2 / lambda and alpha = w_max / T, with lambda = 0.20 m.  On land Coulomb friction
+#: (mu = 0.85) stops the fin at twice the rate it speeds up; in water the robot glides,
+#: braking = accelerating.
 LIMIT_DEFAULTS = {
     'land': {'max_speed': 0.13, 'min_speed': 0.0, 'max_yaw_rate': 0.12,
              'max_accel': 0.0845, 'max_decel': 0.169, 'max_yaw_accel': 0.078,
@@ -396,10 +397,11 @@ PARAMETER_FILES = {
     'planner': ('planner.yaml', (
         'Planner parameters (ros2 run amphibious_planner planner --ros-args --params-file ...).',
         'The offline tools (simulate, paper) load this same file. Ranges are enforced.',
-        'Defaults follow the paper (Table 2) where it gives a value; README explains the rest.')),
+        'Defaults follow the paper (Table 2) where it gives a value; docs/paper.md and the '
+        'descriptions explain the rest.')),
     'dynamics_server': ('dynamics.yaml', (
         'Per-medium dynamic limits for the dynamics_server (and the offline tools).',
-        'Speeds and yaw rates: paper Table 1. Accelerations: README "Dynamics" '
+        'Speeds and yaw rates: paper Table 1. Accelerations: docs/paper.md "Accelerations" '
         '(a = v_max^2 / lambda).',
         "active.* are the server's output (the blended set in force), not settable here.")),
     'environment_detector': ('environment_detector.yaml', (

@@ -1,7 +1,7 @@
 """
 ``dynamics_server``: per-medium dynamic limits and the blended active set, as parameters.
 
-Holds ``land.*`` and ``water.*`` (paper Table 1 plus the README's accelerations, from
+Holds ``land.*`` and ``water.*`` (paper Table 1 plus the accelerations of docs/paper.md, from
 ``config/dynamics.yaml``) and the set in force, ``active.*`` (with ``active.medium`` and
 ``active.blend_progress``).  On a ``medium`` change the active set moves linearly to the
 new medium's set over ``transition_steps`` control periods

@@ -86,7 +86,7 @@ class SimulationResult:
     virtual_goal_points: List[np.ndarray] = field(repr=False, default_factory=list)
 
     def summary(self) -> Dict[str, Any]:
-        """Return the JSON object of ``simulate --json`` (DESIGN.md keys first)."""
+        """Return the JSON object of ``simulate --json`` (the README's keys first)."""
         def num(x, nd=4):
             return None if x is None or not math.isfinite(x) else round(float(x), nd)
         return {

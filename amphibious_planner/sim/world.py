@@ -1,7 +1,7 @@
 """
 World model: world-file loading and validation, obstacle geometry, medium and pressure.
 
-A world (DESIGN.md, "World files") is the ground truth that the simulator and the offline
+A world (README, "Worlds") is the ground truth that the simulator and the offline
 tools run against; the planner itself never sees it, only the perception built from it.
 
 Terrain: land is flat ground at the water's surface height (z = 0 without water).  Inside

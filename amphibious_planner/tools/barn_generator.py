@@ -16,7 +16,7 @@ build each BARN world from a 30 x 30 occupancy grid of 0.15 m cells:
    outline (a robot never sees the hollow inside), with the walled start corridor in front
    and the open far end behind, and the challenge's start and goal.
 
-The layout is the challenge's (``../shared/benchmarks/barn/README.md``): field x in
+The layout is the BARN challenge's (Perille et al. 2020, as its dataset documents it): field x in
 [-4.5, 0], y in [5.1, 9.6]; corridor walls from y = 0 to the field, its back wall at
 y = 0.075; start (-2.25, 3.0) facing +y, goal (-2.25, 13.0) with a 1 m tolerance.  The
 fill range and smoothing counts are chosen so that the generated set's obstacle share

@@ -2,7 +2,7 @@
 Shared command-line plumbing of the offline tools: config loading and error exits.
 
 Exit status 2 with one line on stderr for anything the user gave wrong (world file,
-parameter file, argument), as DESIGN.md asks of ``simulate``.
+parameter file, argument), as the README documents for ``simulate``.
 """
 
 import argparse

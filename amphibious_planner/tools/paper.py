@@ -83,7 +83,7 @@ NOTES = """\
   and distance weights of eq. 23 (0.2, 0.1, 0.1), each term normalised over the window
   (Fox et al. 1997).
 - **Accelerations** are not in the paper: a = v_max^2 / lambda (one fin-wave period to
-  build up a gait; README, "Dynamics").
+  build up a gait; docs/paper.md, "Accelerations").
 - **Section 5.2**: "transformation with 20 time steps" is the dynamics blend from the land
   to the water limits over 20 control periods (0.1 s each); "without time step" switches
   at once.

@@ -1,5 +1,5 @@
 """
-``simulate``: one offline closed loop without ROS (DESIGN.md, "Executables").
+``simulate``: one offline closed loop without ROS (README, "Run").
 
     simulate --world FILE --method {traditional_apf,improved_apf,dwa,hybrid}
              [--profile {robot,ideal}] [--json] [--plot OUT.png] [--seed N] [--params FILE]
@@ -8,8 +8,8 @@
 odometry and the world's current; ``ideal`` the planner's own kinematic model with a
 shadow-free sensor (the paper's setting; the point-robot APF methods run only there).
 
-Prints a human summary, or with ``--json`` one JSON object (keys in DESIGN.md plus a few
-more).  Exit 0 whenever the run itself worked, reached or not; 2 for a bad world file,
+Prints a human summary, or with ``--json`` one JSON object (keys in the README, "Run",
+plus a few more).  Exit 0 whenever the run itself worked, reached or not; 2 for a bad world file,
 parameter file or argument, with a one-line error.
 """
 
