@@ -14,7 +14,7 @@ setup: $(VENV)/.installed
 $(VENV)/.installed: setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet --config-settings editable_mode=compat -e '.[pypi,sim,record,test]'
+	$(BIN)/pip install --quiet --config-settings editable_mode=compat -e '.[pypi,sim,tools,record,test]'
 	touch $@
 
 demo: setup

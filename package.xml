@@ -29,7 +29,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- matplotlib draws the offline tools' plots only (simulate and bringup with a plot, paper,
+       bench); the nodes never import it.  Skip it on a robot with
+       AMPHIBIOUS_PLANNER_TOOLS=off rosdep install ... -->
+  <exec_depend condition="$AMPHIBIOUS_PLANNER_TOOLS != off">python3-matplotlib</exec_depend>
   <!-- MuJoCo is the physics plant of fish_sim's robot profile only; the planner, the detector
        and the dynamics server never import it.  rosdep takes it from pip (Noble:
        PIP_BREAK_SYSTEM_PACKAGES=1); on a robot's companion computer skip it with

@@ -10,7 +10,8 @@ package_name = 'amphibious_planner'
 # listed in install_requires: a colcon build must never pull the PyPI ROS 2 wheels.  The pip
 # path (README, Makefile, CI) asks for the ``pypi`` extra, which brings the same libraries as
 # PyPI wheels, ``sim`` for the robot-profile simulator (MuJoCo; the planner never imports it),
-# ``record`` for ``bringup --record`` and ``test`` for the test suite.
+# ``tools`` for the tools' plots (matplotlib), ``record`` for ``bringup --record`` and
+# ``test`` for the test suite.
 ROS_PYPI = [
     'ros-jazzy-rclpy[fastrtps]',
     'ros-jazzy-geometry-msgs',
@@ -22,13 +23,15 @@ ROS_PYPI = [
     'ros-jazzy-rosgraph-msgs',
     'ros-jazzy-rcl-interfaces',
 ]
-PYPI = ROS_PYPI + ['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6', 'matplotlib>=3.7']
+PYPI = ROS_PYPI + ['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6']
+# Plots of the offline tools (simulate/bringup --plot, paper, bench); a robot needs none.
+TOOLS = ['matplotlib>=3.7']
 # The physics plant of fish_sim's robot profile; pinned to one major version (MJCF and the
 # Python bindings change between majors).
 SIM = ['mujoco>=4,<5']
 # bringup --record: MCAP files for Foxglove and ros2 bag (pure Python, PyPI only)
 RECORD = ['mcap>=1.1,<2']
-TEST = RECORD + [
+TEST = RECORD + TOOLS + [
     'mcap-ros2-support>=0.5',      # the recording test decodes every channel
     'pytest>=7',
     'hypothesis>=6.80',
@@ -72,7 +75,8 @@ setup(
                                                'amphibious_planner/launch/sim.launch.py']),
     ] + _tree('config'),
     install_requires=['setuptools'],
-    extras_require={'pypi': PYPI, 'sim': SIM, 'record': RECORD, 'test': TEST},
+    extras_require={'pypi': PYPI, 'sim': SIM, 'tools': TOOLS, 'record': RECORD,
+                    'test': TEST},
     zip_safe=True,
     maintainer='amphibious_planner developers',
     maintainer_email='maintainers@users.noreply.amphibiousplanner.example',

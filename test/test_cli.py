@@ -207,3 +207,18 @@ def test_environment_has_no_ros_needed():
                           'ideal', '--json'],
                          capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0 and json.loads(out.stdout)['reached']
+
+
+def test_a_plot_without_matplotlib_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    # a robot install has no matplotlib (the tools extra): say how to get it, exit 2
+    from amphibious_planner.tools import bench, simulate
+    monkeypatch.setitem(sys.modules, 'matplotlib', None)    # import matplotlib fails
+    with pytest.raises(SystemExit) as e:
+        simulate.main(['--world', 'amphibious_demo', '--method', 'hybrid', '--profile', 'ideal',
+                       '--plot', str(tmp_path / 'run.png')])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert 'plots need matplotlib' in err and 'amphibious_planner[tools]' in err
+    with pytest.raises(SystemExit) as e:
+        bench.main(['step', '--quick', '--out', str(tmp_path)])
+    assert e.value.code == 2 and 'plots need matplotlib' in capsys.readouterr().err

@@ -24,6 +24,7 @@ away during the measurement (``/proc/stat``), which shows up as stalls of tens o
 """
 
 import gc
+import json
 import os
 import threading
 import time
@@ -31,8 +32,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from .bench_step import make_scene
 from .bringup import start_nodes, stop_nodes
-from .common import confine_ros_to_this_machine
+from .common import confine_ros_to_this_machine, progress, write_csv
 
 LOOP_NODES = ('environment_detector', 'dynamics_server', 'planner')
 #: Pressure published for each medium: land = the surface pressure, water = 1 m deep.
@@ -243,3 +245,37 @@ def run_loop(quick: bool, scene, out: str, progress=None, cycles: Optional[int] 
 
 
 __all__ = ['run_loop', 'measure']
+
+
+def loop_suite(args) -> Dict:
+    """Run the loop suite for ``bench``'s arguments; write its CSV and plot."""
+    result = run_loop(args.quick, make_scene, args.out, progress, args.cycles)
+    os.makedirs(args.out, exist_ok=True)
+    rows = result['loop']
+    csv_path = write_csv([{k: (v if not isinstance(v, dict) else json.dumps(v))
+                           for k, v in r.items()} for r in rows],
+                         os.path.join(args.out, 'loop.csv'))
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    labels = [f'{r["medium"]} {r["rate_hz"]:g} Hz' for r in rows]
+    x = np.arange(len(rows))
+    bars = (('latency_p50_ms', 'p50'), ('latency_p99_ms', 'p99'), ('latency_max_ms', 'max'),
+            ('callback_latency_p99_ms', 'p99 at the Python callback'))
+    for j, (key, name) in enumerate(bars):
+        ax.bar(x + 0.2 * (j - 1.5), [r[key] for r in rows], 0.2, label=name,
+               hatch='//' if key.startswith('callback') else None)
+    ax.axhline(10.0, color='k', ls='--', lw=1, label='target p99 10 ms')
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels)
+    ax.set_ylabel('odometry -> cmd_vel latency [ms]')
+    ax.set_title(f'bench loop: real nodes over DDS, 10 000-point clouds, '
+                 f'{result["cycles_per_config"]} cycles each')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    png = os.path.join(args.out, 'loop_latency.png')
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    result['files'] = [csv_path, png, result['node_log']]
+    return result

@@ -18,8 +18,8 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .bench_worlds import (barn_keys, barn_world, DEMO_FAMILY, FAMILIES, family_world,
-                           with_cross_current)
-from .common import shipped_section
+                           find_barn_data, GENERATED_BARN, with_cross_current)
+from .common import progress, shipped_section, UsageError, write_csv
 from .shortest_path import shortest_path_length
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 
@@ -227,3 +227,88 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
 
 
 __all__ = ['run_quality', 'summarise', 'plot_quality', 'jobs', 'BARN_TIME_LIMIT_S']
+
+
+def barn_data_arg(choice: Optional[str]) -> Optional[str]:
+    """Return the BARN file ``--barn-data`` and the environment choose (None: generated)."""
+    try:
+        return find_barn_data(choice)
+    except FileNotFoundError as e:
+        raise UsageError(f'{e} (--barn-data or AMPHIBIOUS_BARN: a barn_train.npz, '
+                         'or "generated" for the project\'s own BARN-style worlds)')
+
+
+def quality_suite(args) -> Dict:
+    """
+    Run the quality suite for ``bench``'s arguments; write its CSV and plots.
+
+    :raises UsageError: an argument out of its range.
+    """
+    quick_families = ('obstacle_on_line', 'u_trap', 'cluttered_forest', 'shore_crossing')
+    families = tuple(args.families.split(',')) if args.families else \
+        (quick_families if args.quick else FAMILIES)
+    unknown = sorted(set(families) - set(FAMILIES) - {DEMO_FAMILY})
+    if unknown:
+        raise UsageError(f'unknown families {unknown} (choose from '
+                         f'{", ".join(FAMILIES + (DEMO_FAMILY,))})')
+    methods = tuple(args.methods.split(',')) if args.methods else None
+    if methods and (set(methods) - set(METHODS) or 'hybrid' not in methods):
+        raise UsageError(f'--methods must name hybrid and only methods of '
+                         f'{", ".join(METHODS)}, got {args.methods}')
+    if not (math.isfinite(args.current) and 0.0 <= args.current <= 1.0):
+        raise UsageError(f'--current must be a speed in [0, 1] m/s, got '
+                         f'{args.current}')
+    per = args.per_family if args.per_family is not None else (1 if args.quick else 50)
+    barn = args.barn if args.barn is not None else (1 if args.quick else 250)
+    steps = args.steps or 3000
+    for name, v in (('--per-family', per), ('--barn', barn), ('--steps', steps),
+                    ('--workers', args.workers)):
+        if v < (1 if name in ('--steps', '--workers') else 0):
+            raise UsageError(f'{name} must be positive')
+    barn_data = barn_data_arg(args.barn_data)
+    profiles = ('robot', 'ideal') if args.profile == 'both' else (args.profile,)
+    runs = run_quality(per, barn, steps, args.workers, families,
+                       progress=progress,
+                       profiles=profiles, current=args.current, methods=methods,
+                       barn_data=barn_data)
+    summary = summarise(runs)
+    files, artefact_error = [], None
+    try:                # an hour of runs is not lost to a full disk: the JSON still comes
+        os.makedirs(args.out, exist_ok=True)
+        files.append(write_csv(runs, os.path.join(args.out, 'quality_runs.csv')))
+        files += plot_quality(runs, summary, args.out, gallery=0 if args.quick else 4,
+                              barn_data=barn_data)
+    except Exception as e:  # noqa: B902 - disk full, a plotting fault: keep the results
+        artefact_error = f'{type(e).__name__}: {e}'
+
+    def pick(family, method, key, profile):
+        return next((s[key] for s in summary if s['family'] == family and
+                     s['method'] == method and s['profile'] == profile), None)
+    figs = {'barn_time_limit_scaled_s': round(BARN_TIME_LIMIT_S, 1),
+            'step_budget_s': steps * 0.1, 'current_mps': args.current}
+    for profile in profiles:
+        fams = [s['family'] for s in summary if s['method'] == 'hybrid' and
+                s['profile'] == profile and s['family'] not in ('all_families', 'barn')]
+        figs[profile] = {
+            'hybrid_success_all': pick('all_families', 'hybrid', 'success_rate', profile),
+            'hybrid_collisions_all': pick('all_families', 'hybrid', 'collision_rate',
+                                          profile),
+            'hybrid_worst_family': min(((pick(f, 'hybrid', 'success_rate', profile), f)
+                                        for f in fams), default=None),
+            'hybrid_barn_success': pick('barn', 'hybrid', 'success_rate', profile),
+            'hybrid_barn_collisions': pick('barn', 'hybrid', 'collision_rate', profile),
+            'hybrid_path_ratio_median': pick('all_families', 'hybrid', 'path_ratio_median',
+                                             profile),
+            'hybrid_contacts': sum(s['contacts'] for s in summary if s['method'] == 'hybrid'
+                                   and s['profile'] == profile
+                                   and s['family'] != 'all_families')}
+        if profile == 'ideal':
+            figs[profile]['traditional_apf_success_u_trap'] = pick(
+                'u_trap', 'traditional_apf', 'success_rate', profile)
+    out = {'summary': summary, 'runs': len(runs), 'figures': figs, 'files': files,
+           'per_family': per, 'barn_worlds': barn, 'steps': steps,
+           'barn_source': barn_data or GENERATED_BARN,
+           'families': list(families), 'profiles': list(profiles)}
+    if artefact_error:
+        out['artefact_error'] = artefact_error
+    return out

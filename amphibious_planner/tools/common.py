@@ -6,10 +6,11 @@ parameter file, argument), as the README documents for ``simulate``.
 """
 
 import argparse
+import csv
 import os
 import random
 import sys
-from typing import Any, Callable, Dict, NoReturn, Optional
+from typing import Any, Callable, Dict, List, NoReturn, Optional
 
 from ..core.config import load_section, planner_config, planner_problems
 from ..core.parameters import PARAMETER_FILES
@@ -86,6 +87,22 @@ def check_output_file(option: str, path: Optional[str], suffixes=PLOT_FORMATS) -
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UsageError(f'{option} {path}: folder {folder} does not exist')
+    if tuple(suffixes) == PLOT_FORMATS:
+        require_matplotlib(option)
+
+
+def require_matplotlib(what: str) -> None:
+    """
+    Refuse a plot before the run when matplotlib is missing (a robot install).
+
+    :raises UsageError: naming how to install it.
+    """
+    try:
+        import matplotlib  # noqa: F401 - only whether it imports
+    except ImportError:
+        raise UsageError(f'{what}: plots need matplotlib: pip install '
+                         "'amphibious_planner[tools]' or apt install python3-matplotlib") \
+            from None
 
 
 def write_plot(summary: Dict[str, Any], path: Optional[str], write: Callable[[], None]) -> bool:
@@ -124,3 +141,29 @@ def confine_ros_to_this_machine() -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if 'ROS_DOMAIN_ID' not in os.environ:
         os.environ['ROS_DOMAIN_ID'] = str(random.randint(20, 200))
+
+
+def progress(i: int, n: int, label: str, quiet: bool = False) -> None:
+    """Show ``i`` of ``n`` done on stderr: a redrawn bar, or a line per 10 % in a log."""
+    if quiet:
+        return
+    if not sys.stderr.isatty():
+        # a log, not a terminal: one line per 10 % instead of a redrawn bar
+        if n and (i == n or i * 10 // n != (i - 1) * 10 // n):
+            sys.stderr.write(f'bench: {i}/{n} {label}\n')
+        return
+    width = 30
+    done = int(width * i / max(n, 1))
+    sys.stderr.write(f'\r[{"#" * done}{"." * (width - done)}] {i}/{n} {label:40s}')
+    sys.stderr.flush()
+    if i == n:
+        sys.stderr.write('\n')
+
+
+def write_csv(rows: List[Dict], path: str) -> str:
+    """Write rows of one table (the keys of the first are the columns); return the path."""
+    with open(path, 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    return path
