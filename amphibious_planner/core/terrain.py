@@ -98,6 +98,56 @@ def ground_level(points: np.ndarray, sensor_z: float, params: TerrainParams,
     return float(np.median(low[band]))
 
 
+def _lowest_per_column(pts: np.ndarray, flat: np.ndarray, size: int) -> np.ndarray:
+    """
+    Return each column's lowest return, (size, 3), NaN for a column with none.
+
+    Where it lies, not only its height: for partly seen columns the slope between two
+    columns' lowest returns is what their positions say, not the cell size.
+    """
+    order = np.lexsort((pts[:, 2], flat))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = flat[order][1:] != flat[order][:-1]
+    low = order[first]
+    xyz = np.full((size, 3), np.nan)
+    xyz[flat[low]] = pts[low]
+    return xyz
+
+
+def _gentle_columns(xyz: np.ndarray, height: np.ndarray, dims: np.ndarray,
+                    params: TerrainParams) -> np.ndarray:
+    """Columns no seen neighbour of which is steeper than the limit (+ noise), (I, J) bool."""
+    seen = np.isfinite(height)
+    grids = [_nan_border(xyz[:, k].reshape(dims)) for k in range(3)]
+    gentle = seen.copy()
+    has_neighbour = np.zeros_like(seen)
+    with np.errstate(invalid='ignore'):
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if di == 0 and dj == 0:
+                    continue
+                nb = [g[1 + di:1 + di + dims[0], 1 + dj:1 + dj + dims[1]] for g in grids]
+                ok = np.isfinite(nb[2]) & seen
+                run = np.hypot(nb[0] - grids[0][1:-1, 1:-1], nb[1] - grids[1][1:-1, 1:-1])
+                steep = ok & (np.abs(height - nb[2]) >
+                              params.floor_max_slope * run + params.floor_noise)
+                gentle &= ~steep
+                has_neighbour |= ok
+    return gentle & has_neighbour
+
+
+def _large_patches(gentle: np.ndarray, cell: float,
+                   params: TerrainParams) -> Optional[np.ndarray]:
+    """Keep the gentle columns in patches of at least ``floor_min_area``; None: no patch."""
+    labels, n = label(gentle, structure=_EIGHT)
+    if n == 0:
+        return None
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    big = sizes * cell * cell >= params.floor_min_area
+    big[0] = False
+    return big[labels]
+
+
 def floor_points(points: np.ndarray, params: TerrainParams,
                  sensor: Optional[np.ndarray] = None
                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,41 +181,11 @@ def floor_points(points: np.ndarray, params: TerrainParams,
         return none                 # a ping spans kilometres: not a sonar's
     local = ij - lo
     flat = local[:, 0] * dims[1] + local[:, 1]
-    size = int(dims[0]) * int(dims[1])
-    # each column's lowest return, with where it lies (partly seen columns: the slope
-    # between two columns' lowest returns is what their positions say, not the cell size)
-    order = np.lexsort((pts[:, 2], flat))
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = flat[order][1:] != flat[order][:-1]
-    low = order[first]
-    xyz = np.full((size, 3), np.nan)
-    xyz[flat[low]] = pts[low]
+    xyz = _lowest_per_column(pts, flat, int(dims[0]) * int(dims[1]))
     height = xyz[:, 2].reshape(dims)
-    seen = np.isfinite(height)
-    # a column is gentle when no seen neighbour is steeper than the limit (+ noise)
-    grids = [_nan_border(xyz[:, k].reshape(dims)) for k in range(3)]
-    gentle = seen.copy()
-    has_neighbour = np.zeros_like(seen)
-    with np.errstate(invalid='ignore'):
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                if di == 0 and dj == 0:
-                    continue
-                nb = [g[1 + di:1 + di + dims[0], 1 + dj:1 + dj + dims[1]] for g in grids]
-                ok = np.isfinite(nb[2]) & seen
-                run = np.hypot(nb[0] - grids[0][1:-1, 1:-1], nb[1] - grids[1][1:-1, 1:-1])
-                steep = ok & (np.abs(height - nb[2]) >
-                              params.floor_max_slope * run + params.floor_noise)
-                gentle &= ~steep
-                has_neighbour |= ok
-    gentle &= has_neighbour
-    labels, n = label(gentle, structure=_EIGHT)
-    if n == 0:
+    floor = _large_patches(_gentle_columns(xyz, height, dims, params), c, params)
+    if floor is None:
         return none
-    sizes = np.bincount(labels.ravel(), minlength=n + 1)
-    big = sizes * c * c >= params.floor_min_area
-    big[0] = False
-    floor = big[labels]
     height, bumps = _level_bumps(height, floor, c, params.floor_band)
     floor |= bumps
     on_floor = floor.ravel()[flat]

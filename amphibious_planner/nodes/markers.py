@@ -41,40 +41,62 @@ def plan_markers(result: PlanResult, position: np.ndarray, stamp: Time, frame: s
     """Build the MarkerArray of one cycle (at most ``max_rollouts`` candidates drawn)."""
     header = Header(stamp=stamp, frame_id=frame)
     out: List[Marker] = []
-    w = result.window
-    if w is not None and len(w.commands):
-        k = len(w.commands)
-        pick = np.unique(np.linspace(0, k - 1, min(k, max_rollouts)).astype(int))
-        finite = w.scores[np.isfinite(w.scores)]
-        lo, hi = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
-        lines = _marker(header, 0, Marker.LINE_LIST, NS + '/candidates')
-        lines.scale.x = 0.008
-        for i in pick:
-            c = score_colour(float(w.scores[i]), lo, hi)
-            pts = np.vstack([position[None], w.positions[i]])
-            for a, b in zip(pts[:-1:3], pts[3::3]):
-                lines.points += [_p(a), _p(b)]
-                lines.colors += [c, c]
-        out.append(lines)
-        chosen = _marker(header, 1, Marker.LINE_STRIP, NS + '/chosen')
-        chosen.scale.x = 0.03
-        chosen.color = ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0)
-        if result.window.index >= 0:
-            chosen.points = [_p(position)] + [_p(p) for p in w.positions[w.index]]
-        else:
-            chosen.action = Marker.DELETE
-        out.append(chosen)
+    if result.window is not None and len(result.window.commands):
+        out += _window_markers(header, result.window, position, max_rollouts)
+    out.append(_route_marker(header, result.guide_path, position))
+    out += _target_markers(header, result)
+    if result.forces is not None:
+        out += _force_markers(header, result.forces, position)
+    text = _marker(header, 30, Marker.TEXT_VIEW_FACING, NS + '/status')
+    text.pose.position = _p(position + np.array([0.0, 0.0, 0.6]))
+    text.scale.z = 0.2
+    text.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+    text.text = f'{result.medium}: {result.status}'
+    out.append(text)
+    return MarkerArray(markers=out)
+
+
+def _window_markers(header: Header, w, position: np.ndarray,
+                    max_rollouts: int) -> List[Marker]:
+    """Draw the candidates coloured by score, and the chosen rollout."""
+    k = len(w.commands)
+    pick = np.unique(np.linspace(0, k - 1, min(k, max_rollouts)).astype(int))
+    finite = w.scores[np.isfinite(w.scores)]
+    lo, hi = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    lines = _marker(header, 0, Marker.LINE_LIST, NS + '/candidates')
+    lines.scale.x = 0.008
+    for i in pick:
+        c = score_colour(float(w.scores[i]), lo, hi)
+        pts = np.vstack([position[None], w.positions[i]])
+        for a, b in zip(pts[:-1:3], pts[3::3]):
+            lines.points += [_p(a), _p(b)]
+            lines.colors += [c, c]
+    chosen = _marker(header, 1, Marker.LINE_STRIP, NS + '/chosen')
+    chosen.scale.x = 0.03
+    chosen.color = ColorRGBA(r=0.1, g=0.4, b=1.0, a=1.0)
+    if w.index >= 0:
+        chosen.points = [_p(position)] + [_p(p) for p in w.positions[w.index]]
+    else:
+        chosen.action = Marker.DELETE
+    return [lines, chosen]
+
+
+def _route_marker(header: Header, path, position: np.ndarray) -> Marker:
+    """Draw the wavefront route at the robot's height (it plans in that slice)."""
     route = _marker(header, 2, Marker.LINE_STRIP, NS + '/route')
-    path = result.guide_path
     if path is not None and len(path.points) > 1:
-        # drawn at the robot's height (the wavefront plans in its horizontal slice)
         xy = np.vstack([path.points[:-1:2], path.points[-1:]])
         route.points = [Point(x=float(x), y=float(y), z=float(position[2])) for x, y in xy]
         route.scale.x = 0.02
         route.color = ColorRGBA(r=0.2, g=0.9, b=0.3, a=0.8)
     else:
         route.action = Marker.DELETE
-    out.append(route)
+    return route
+
+
+def _target_markers(header: Header, result: PlanResult) -> List[Marker]:
+    """Draw the heading target and the virtual goal (deleted when there is none)."""
+    out = []
     for mid, (point, colour, ns) in enumerate(((result.heading_target, (1.0, 0.6, 0.0),
                                                 'heading_target'),
                                                (result.virtual_goal, (0.9, 0.0, 0.9),
@@ -87,25 +109,23 @@ def plan_markers(result: PlanResult, position: np.ndarray, stamp: Time, frame: s
             m.scale = Vector3(x=0.2, y=0.2, z=0.2)
             m.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=0.9)
         out.append(m)
-    if result.forces is not None:
-        f = result.forces
-        vectors = ((f.attraction, (0.0, 0.8, 0.0), 'attraction'),
-                   (f.repulsion, (0.9, 0.1, 0.1), 'repulsion'),
-                   (f.total, (0.1, 0.3, 1.0), 'resultant'))
-        for mid, (vec, colour, ns) in enumerate(vectors):
-            m = _marker(header, 20 + mid, Marker.ARROW, NS + '/force_' + ns)
-            n = float(np.linalg.norm(vec))
-            # log-scaled length: forces span 1e-3 .. 1e5 N
-            length = 0.0 if n < 1e-9 else 0.25 * np.log10(1.0 + n)
-            end = position + (vec / n * length if n > 1e-9 else 0.0)
-            m.points = [_p(position), _p(end)]
-            m.scale = Vector3(x=0.03, y=0.06, z=0.08)
-            m.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=1.0)
-            out.append(m)
-    text = _marker(header, 30, Marker.TEXT_VIEW_FACING, NS + '/status')
-    text.pose.position = _p(position + np.array([0.0, 0.0, 0.6]))
-    text.scale.z = 0.2
-    text.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
-    text.text = f'{result.medium}: {result.status}'
-    out.append(text)
-    return MarkerArray(markers=out)
+    return out
+
+
+def _force_markers(header: Header, f, position: np.ndarray) -> List[Marker]:
+    """Draw the APF's attraction, repulsion and resultant as arrows, log-scaled in length."""
+    out = []
+    vectors = ((f.attraction, (0.0, 0.8, 0.0), 'attraction'),
+               (f.repulsion, (0.9, 0.1, 0.1), 'repulsion'),
+               (f.total, (0.1, 0.3, 1.0), 'resultant'))
+    for mid, (vec, colour, ns) in enumerate(vectors):
+        m = _marker(header, 20 + mid, Marker.ARROW, NS + '/force_' + ns)
+        n = float(np.linalg.norm(vec))
+        # log-scaled length: forces span 1e-3 .. 1e5 N
+        length = 0.0 if n < 1e-9 else 0.25 * np.log10(1.0 + n)
+        end = position + (vec / n * length if n > 1e-9 else 0.0)
+        m.points = [_p(position), _p(end)]
+        m.scale = Vector3(x=0.03, y=0.06, z=0.08)
+        m.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=1.0)
+        out.append(m)
+    return out

@@ -126,6 +126,14 @@ class Planner(Node):
 
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
+        self._init_parameters()
+        self._init_state()
+        self._init_topics()
+        self._init_server_link()
+        self._init_timers()
+
+    def _init_parameters(self) -> None:
+        """Declare the parameters; build the planner and the sensor frames from them."""
         self._latest_t: Optional[float] = None     # the latest node-clock time seen, s
         declare(self, NODE_SPECS)
         values = snapshot(self, PLANNER_SPECS)
@@ -145,6 +153,8 @@ class Planner(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
+    def _init_state(self) -> None:
+        """Set up the cached inputs, counters and status."""
         self._odom = Cached()
         self._inputs = ObstacleInputs()
         self._cloud, self._scan = self._inputs.cloud, self._inputs.scan
@@ -165,6 +175,8 @@ class Planner(Node):
         # whose callback runs after any odometry that is already waiting.
         self._prepare_gc = self.create_guard_condition(self._prepare_obstacles)
 
+    def _init_topics(self) -> None:
+        """Create the publishers and subscriptions."""
         self._cmd = self.create_publisher(Twist, 'cmd_vel', qos.COMMAND)
         self._plan = self.create_publisher(Path, 'planner/plan', 10)
         self._markers = self.create_publisher(MarkerArray, 'planner/markers', 10)
@@ -176,6 +188,8 @@ class Planner(Node):
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
         self.create_subscription(String, 'medium', self._on_medium, qos.LATCHED)
 
+    def _init_server_link(self) -> None:
+        """Create the dynamics server's get_parameters client; follow its parameter events."""
         server = self.get_parameter('dynamics_server').value
         ns = self.get_namespace().rstrip('/')
         self._server = server if server.startswith('/') else f'{ns}/{server}'
@@ -187,6 +201,9 @@ class Planner(Node):
         self._pending_since = 0.0
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_param_event,
                                  qos_profile_parameter_events)
+
+    def _init_timers(self) -> None:
+        """Create the cycle watchdog, the steady-clock safety watchdog and the 1 Hz timers."""
         self._period = 1.0 / self.get_parameter('control_rate').value
         self._on_odometry = bool(self.get_parameter('cycle_on_odometry').value)
         self._odom_gate = CycleCredit(self._period)
