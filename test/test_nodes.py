@@ -13,6 +13,7 @@ from amphibious_planner.nodes.cycle_pacing import RESTORE_AFTER
 from amphibious_planner.nodes.dynamics_server import DynamicsServer
 from amphibious_planner.nodes.environment_detector import EnvironmentDetector
 from amphibious_planner.nodes.planner import Planner
+from amphibious_planner.nodes.planner_inputs import BuiltSet
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 import numpy as np
@@ -345,13 +346,13 @@ def test_cycle_plans_with_the_last_built_set_while_the_newest_is_pending(ros, pa
     assert plan._cycle_points(plan._now()) is a
     plan._prepare_obstacles()
     assert plan._planner.views.prepared.cloud is b and plan._cycle_points(plan._now()) is b
-    plan._inputs.prepared = (b, plan._now() - 0.6)        # b older than obstacle_timeout now
+    plan._inputs.prepared = BuiltSet(b, plan._now() - 0.6)     # b older than obstacle_timeout
     c = cloud(1.4)
     assert plan._cycle_points(plan._now()) is c     # then the newest, built in the cycle
     plan._prepare_obstacles()
     assert not plan._inputs.due and plan._planner.views.prepared.cloud is c
     plan._cloud.stamp -= 1.0        # the cloud goes stale: no points, a set to build again
-    plan._inputs.prepared = (c, plan._inputs.prepared[1] - 1.0)
+    plan._inputs.prepared = BuiltSet(c, plan._inputs.prepared.since - 1.0)
     assert len(plan._cycle_points(plan._now())) == 0 and plan._inputs.due
 
 

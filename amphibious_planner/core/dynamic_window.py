@@ -343,15 +343,9 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
                             last_command if params.window_from_command else None)
     axes = sample_axes(window, params, planar)
     commands = _grid(axes)
-    positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)
-    if drift is not None and not planar:
-        t = params.rollout_dt * np.arange(1, positions.shape[1] + 1, dtype=float)
-        for d in range(3):      # per coordinate: each is one block (rollout_axes)
-            positions[:, :, d] += drift[d] * t[None, :]
-    else:
-        drift = None
-    if floor is not None and not planar:
-        follow_floor(positions, floor, floor_offset, shared=len(axes[2]))
+    drift = None if planar else drift
+    positions, yaws = _rollouts(state, axes, params, limits, drift,
+                                None if planar else floor, floor_offset)
     res = params.grid_resolution_2d if planar else params.grid_resolution_3d
     # Inside the margin already (noise, a moving obstacle, a lagging robot): escape mode
     # (critics.EscapeCritic); nothing may get closer than now.
@@ -388,6 +382,19 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
         command = braking_command(state, window, target, planar)
     return WindowResult(command, index, window, commands, positions, yaws, admissible,
                         scores, terms, free, critics.name)
+
+
+def _rollouts(state: RobotState, axes: tuple, params: DwaParams, limits: DynamicLimits,
+              drift: Optional[np.ndarray], floor, floor_offset: float):
+    """Roll the candidates out (:func:`rollout_axes`), carried by ``drift``, above ``floor``."""
+    positions, yaws = rollout_axes(state, axes, params.horizon_s, params.rollout_dt, limits)
+    if drift is not None:
+        t = params.rollout_dt * np.arange(1, positions.shape[1] + 1, dtype=float)
+        for d in range(3):      # per coordinate: each is one block (rollout_axes)
+            positions[:, :, d] += drift[d] * t[None, :]
+    if floor is not None:
+        follow_floor(positions, floor, floor_offset, shared=len(axes[2]))
+    return positions, yaws
 
 
 def rollout_reach(state: RobotState, axes: tuple, planar: bool, duration: float,

@@ -8,6 +8,7 @@ plans with, and knows when an obstacle set built ahead of the cycle serves it;
 parameters give, from its answers to polls and from parameter events.
 """
 
+from dataclasses import dataclass
 import math
 import time
 from typing import Dict, Optional, Sequence, Tuple
@@ -43,6 +44,14 @@ class Cached:
             now - self.stamp <= timeout
 
 
+@dataclass
+class BuiltSet:
+    """Points whose obstacle set was built ahead of the cycle."""
+
+    points: np.ndarray
+    since: float                    # receive time of their oldest part, s
+
+
 class ObstacleInputs:
     """
     The obstacle points from the cloud and the scan, as one array per cycle.
@@ -56,7 +65,7 @@ class ObstacleInputs:
         self.cloud = Cached()
         self.scan = Cached()
         self.due = False                    # the newest points' set is still to be built
-        self.prepared: Optional[Tuple[np.ndarray, float]] = None   # (points, oldest part's time)
+        self.prepared: Optional[BuiltSet] = None
         self._from: tuple = ()
         self._since = math.inf              # receive time of the oldest part
         self._points = np.zeros((0, 3))
@@ -83,13 +92,13 @@ class ObstacleInputs:
         within ``timeout``, so the cycle does not build a set itself.
         """
         p = self.prepared
-        if self.due and p is not None and p[0] is not points and now - p[1] <= timeout:
-            return p[0]
+        if self.due and p is not None and p.points is not points and now - p.since <= timeout:
+            return p.points
         return points
 
     def built(self, points: np.ndarray, ok: bool) -> None:
         """Note that a set of ``points`` was built ahead of the cycle (``ok``) or not."""
-        self.prepared = (points, self._since) if ok else None
+        self.prepared = BuiltSet(points, self._since) if ok else None
 
     def forget_times(self) -> None:
         """Forget when the points came (the clock went back): none is fresh."""
