@@ -356,10 +356,11 @@ def plan_window(state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet
                            params.clearance_cap, planar, params.exact_clearance)
     free = free_distance(rc.collision, commands, params.rollout_dt)
     admissible = braking_admissible(commands, free, limits)
+    # the reach only serves the heading critic's arrival test (an arrive_radius)
+    reach = rollout_reach(state, axes, planar, positions.shape[1] * params.rollout_dt,
+                          drift) if arrive_radius > 0.0 else np.inf
     traj = Trajectories(commands, positions, yaws, rc.clearance, state, target, limits,
-                        planar, rollout_reach(state, axes, planar,
-                                              positions.shape[1] * params.rollout_dt, drift),
-                        drift)
+                        planar, reach, drift)
     critics = escape_critics(params, here, arrive_radius, extra_critics) if escape \
         else standard_critics(params, arrive_radius, extra_critics)
     allowed = critics.admit(traj)
