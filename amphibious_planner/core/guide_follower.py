@@ -63,6 +63,11 @@ class GuideFollower:
         self.learned = 0
         self._unread = 0            # cells the last replan learned, not yet read
 
+    def new_goal(self) -> None:
+        """Start afresh for a new goal: no previous route to stick to, no stored path."""
+        self.field.forget()
+        self.forget()
+
     def forget(self) -> None:
         """Drop the stored path and any put-off replan."""
         self.stored = None

@@ -243,8 +243,7 @@ class HybridPlanner:
         """Set (or clear, with None) the goal; a new goal resets the virtual goals."""
         if self.monitor.new_goal(goal):
             self.vgm.set_goal(self.monitor.goal)
-            self.guide.field.forget()
-            self.guide.forget()
+            self.guide.new_goal()
 
     def plan(self, state: RobotState, cloud: np.ndarray, medium: str,
              limits: DynamicLimits, t: float) -> PlanResult:
