@@ -66,18 +66,18 @@ def test_the_structs_take_every_default_from_the_specs():
     from amphibious_planner.core.improved_field import ApfParams
     from amphibious_planner.core.medium_detector import DetectorParams
     from amphibious_planner.core.navigation_field import GuideParams
-    from amphibious_planner.core.parameters import (DETECTOR_SPECS, PLANNER_SPECS, spec_default,
+    from amphibious_planner.core.parameters import (defaults, DETECTOR_SPECS, PLANNER_SPECS,
                                                     spec_defaults)
     from amphibious_planner.core.terrain import TerrainParams
-    specs = PLANNER_SPECS + OFFLINE_SPECS + DETECTOR_SPECS
+    default = defaults(PLANNER_SPECS + OFFLINE_SPECS + DETECTOR_SPECS)
     for cls, prefix in ((ApfParams, 'apf.'), (DwaParams, 'dwa.'), (GuideParams, 'guide.'),
                         (TerrainParams, 'terrain.'), (DetectorParams, '')):
         made = cls()
         for f in fields(cls):
-            assert getattr(made, f.name) == spec_default(prefix + f.name, specs), f.name
+            assert getattr(made, f.name) == default[prefix + f.name], f.name
     cfg = PlannerConfig()
-    assert cfg.robot_radius == spec_default('robot_radius', specs)
-    assert cfg.control_period == 1.0 / spec_default('control_rate', specs)
+    assert cfg.robot_radius == default['robot_radius']
+    assert cfg.control_period == 1.0 / default['control_rate']
     assert cfg.dwa == DwaParams() and cfg.apf == ApfParams()
 
     class Stray:

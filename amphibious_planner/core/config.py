@@ -17,8 +17,8 @@ from .improved_field import ApfParams
 from .medium_detector import DetectorParams
 from .navigation_field import GuideParams
 from .obstacles import ObstacleSet
-from .parameters import (build, FILE_SPECS_BY_SECTION, load_params_file, PLANNER_SPECS,
-                         resolve, spec_default, spec_defaults, SPECS_BY_SECTION)
+from .parameters import (build, defaults, FILE_SPECS_BY_SECTION, load_params_file,
+                         PLANNER_SPECS, resolve, spec_defaults, SPECS_BY_SECTION)
 from .terrain import TerrainParams
 
 
@@ -37,7 +37,7 @@ class PlannerConfig:
     land_height_band: float
     unreachable_after_s: float
     no_progress_timeout_s: float
-    control_period: float = 1.0 / spec_default('control_rate', PLANNER_SPECS)
+    control_period: float = 1.0 / defaults(PLANNER_SPECS)['control_rate']
 
     def crop_radius(self, limits: DynamicLimits) -> float:
         """Obstacles beyond this distance cannot affect the APF or any rollout, m."""

@@ -433,14 +433,6 @@ def spec_defaults(specs: Iterable[ParamSpec], prefix: str = ''):
     return apply
 
 
-def spec_default(name: str, specs: Iterable[ParamSpec]) -> Any:
-    """Return the default of the parameter ``name`` among ``specs``."""
-    for s in specs:
-        if s.name == name:
-            return s.default
-    raise KeyError(name)
-
-
 def defaults(specs: Iterable[ParamSpec]) -> Dict[str, Any]:
     """Return {name: default} for ``specs`` (string arrays as lists)."""
     return {s.name: list(s.default) if s.kind == 'strings' else s.default for s in specs}

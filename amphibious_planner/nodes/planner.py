@@ -68,7 +68,7 @@ from ..core.dynamics import DynamicLimits
 from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
 from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
-from ..core.parameters import (LIMIT_FIELDS, PLANNER_NODE_SPECS, PLANNER_SPECS, resolve,
+from ..core.parameters import (PLANNER_NODE_SPECS, PLANNER_SPECS, resolve,
                                SAFETY_CRITICAL)
 from ..core.sensor_points import SensorFrames
 
@@ -453,7 +453,7 @@ class Planner(Node):
                                           throttle_duration_sec=5.0)
             return
         names = self._limits_follower.names
-        self._pending = self._params_client.call_async(GetParameters.Request(names=names))
+        self._pending = self._params_client.call_async(GetParameters.Request(names=list(names)))
         asked = self._pending_since = time.monotonic()
         self._pending.add_done_callback(lambda f: self._on_server_values(names, f, asked))
 
@@ -473,7 +473,7 @@ class Planner(Node):
             return
         update = {p.name: p.value.double_value
                   for p in list(msg.changed_parameters) + list(msg.new_parameters)
-                  if p.name.startswith('active.') and p.name[7:] in LIMIT_FIELDS}
+                  if p.name in self._limits_follower.names}
         self._refused(self._limits_follower.event(update))
 
     def _set_limits(self, values: Dict[str, float]) -> None:

@@ -116,7 +116,7 @@ class LimitsFollower:
     """
 
     def __init__(self, fields: Sequence[str] = LIMIT_FIELDS, prefix: str = 'active.'):
-        self.names = [prefix + f for f in fields]
+        self.names = tuple(prefix + f for f in fields)
         self.prefix = prefix
         self.limits: Optional[DynamicLimits] = None
         self.last_event = -math.inf         # steady time of the latest event, s

@@ -113,7 +113,7 @@ def _run_suite(suite: str, args) -> Dict:
         printer = _print_loop
     elif suite == 'plant':
         from .bench_plant import run_plant
-        from .bench_quality import barn_data_arg
+        from .bench_worlds import barn_data_arg
         result = run_plant(args.quick, progress, barn_data_arg(args.barn_data))
         result['files'] = [write_csv(result[key], os.path.join(args.out, f'{key}.csv'))
                            for key in ('plant', 'sensor_step')]

@@ -17,8 +17,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .bench_worlds import (barn_keys, barn_world, DEMO_FAMILY, FAMILIES, family_world,
-                           find_barn_data, GENERATED_BARN, with_cross_current)
+from .bench_worlds import (barn_data_arg, barn_keys, barn_world, DEMO_FAMILY, FAMILIES,
+                           family_world, GENERATED_BARN, with_cross_current)
 from .common import progress, shipped_section, UsageError, write_csv
 from .shortest_path import shortest_path_length
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
@@ -227,15 +227,6 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
 
 
 __all__ = ['run_quality', 'summarise', 'plot_quality', 'jobs', 'BARN_TIME_LIMIT_S']
-
-
-def barn_data_arg(choice: Optional[str]) -> Optional[str]:
-    """Return the BARN file ``--barn-data`` and the environment choose (None: generated)."""
-    try:
-        return find_barn_data(choice)
-    except FileNotFoundError as e:
-        raise UsageError(f'{e} (--barn-data or AMPHIBIOUS_BARN: a barn_train.npz, '
-                         'or "generated" for the project\'s own BARN-style worlds)')
 
 
 def quality_suite(args) -> Dict:

@@ -17,6 +17,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .barn_generator import barn_land_world, generated_barn_world
+from .common import UsageError
 from ..sim.world import Water, World, world_from_document, WorldError
 
 FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
@@ -194,6 +195,15 @@ def find_barn_data(explicit: Optional[str] = None) -> Optional[str]:
         if os.path.exists(cand):
             return os.path.normpath(cand)
     return None
+
+
+def barn_data_arg(choice: Optional[str]) -> Optional[str]:
+    """Return the BARN file ``--barn-data`` and the environment choose (None: generated)."""
+    try:
+        return find_barn_data(choice)
+    except FileNotFoundError as e:
+        raise UsageError(f'{e} (--barn-data or AMPHIBIOUS_BARN: a barn_train.npz, '
+                         'or "generated" for the project\'s own BARN-style worlds)')
 
 
 def barn_keys(data: Optional[str], count: int) -> List[int]:
