@@ -158,7 +158,9 @@ class GuideFollower:
                        planar: bool) -> np.ndarray:
         """Return the carrot on ``path`` the window heads for (``target`` if it is there)."""
         aim = carrot(path, target[:2], cfg.dwa.lookahead, cfg.robot_radius)
-        if np.allclose(aim, target[:2]):
+        # np.allclose's test (rtol 1e-5, atol 1e-8) on two numbers, without its overhead
+        if all(a == b or abs(a - b) <= 1e-8 + 1e-5 * abs(b)
+               for a, b in zip(aim.tolist(), target[:2].tolist())):
             return target
         z = aim_height(q, target, aim, path, planar, cfg.guide.max_glide_slope)
         return np.array([aim[0], aim[1], z])

@@ -32,13 +32,14 @@ from typing import Optional, Tuple
 
 import numpy as np
 from scipy.ndimage import label, uniform_filter
-from scipy.sparse import csr_matrix
 
 from .parameters import spec_defaults, TERRAIN_SPECS
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 #: (di, dj) of a column and its eight neighbours, the column itself fifth.
 _NINE = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)], dtype=np.int64)
+#: One (di, dj) of each pair of opposite neighbour directions.
+_HALF_EIGHT = ((0, 1), (1, -1), (1, 0), (1, 1))
 
 
 @dataclass(frozen=True)
@@ -116,24 +117,30 @@ def _lowest_per_column(pts: np.ndarray, flat: np.ndarray, size: int) -> np.ndarr
 
 def _gentle_columns(xyz: np.ndarray, height: np.ndarray, dims: np.ndarray,
                     params: TerrainParams) -> np.ndarray:
-    """Columns no seen neighbour of which is steeper than the limit (+ noise), (I, J) bool."""
+    """
+    Columns no seen neighbour of which is steeper than the limit (+ noise), (I, J) bool.
+
+    Steepness is a property of a pair of columns, so each of the four directions of
+    :data:`_HALF_EIGHT` is tested once and marks both columns of each pair.
+    """
+    n, m = int(dims[0]), int(dims[1])
     seen = np.isfinite(height)
     grids = [_nan_border(xyz[:, k].reshape(dims)) for k in range(3)]
-    gentle = seen.copy()
-    has_neighbour = np.zeros_like(seen)
+    x0, y0 = grids[0][1:-1, 1:-1], grids[1][1:-1, 1:-1]
+    # padded by one column on every side: a pair's far column is its near one shifted
+    steep = np.zeros((n + 2, m + 2), dtype=bool)
+    paired = np.zeros((n + 2, m + 2), dtype=bool)
     with np.errstate(invalid='ignore'):
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                if di == 0 and dj == 0:
-                    continue
-                nb = [g[1 + di:1 + di + dims[0], 1 + dj:1 + dj + dims[1]] for g in grids]
-                ok = np.isfinite(nb[2]) & seen
-                run = np.hypot(nb[0] - grids[0][1:-1, 1:-1], nb[1] - grids[1][1:-1, 1:-1])
-                steep = ok & (np.abs(height - nb[2]) >
-                              params.floor_max_slope * run + params.floor_noise)
-                gentle &= ~steep
-                has_neighbour |= ok
-    return gentle & has_neighbour
+        for di, dj in _HALF_EIGHT:
+            nb = [g[1 + di:1 + di + n, 1 + dj:1 + dj + m] for g in grids]
+            ok = np.isfinite(nb[2]) & seen
+            run = np.hypot(nb[0] - x0, nb[1] - y0)
+            pair = ok & (np.abs(height - nb[2]) >
+                         params.floor_max_slope * run + params.floor_noise)
+            for grid, mark in ((steep, pair), (paired, ok)):
+                grid[1:-1, 1:-1] |= mark
+                grid[1 + di:1 + di + n, 1 + dj:1 + dj + m] |= mark
+    return seen & ~steep[1:-1, 1:-1] & paired[1:-1, 1:-1]
 
 
 def _large_patches(gentle: np.ndarray, cell: float,
@@ -285,12 +292,11 @@ def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
     other = (cube[:, None] + offsets[None, :]).ravel()          # (M * 27,)
     at = np.minimum(np.searchsorted(cube, other), len(cube) - 1)
     there = cube[at] == other
-    # each cube's row lists its neighbours in the offsets' order (the order of the sums)
-    indptr = np.zeros(len(cube) + 1, dtype=np.int64)
-    np.cumsum(there.reshape(len(cube), len(offsets)).sum(axis=1), out=indptr[1:])
-    near = csr_matrix((np.ones(int(indptr[-1])), at[there], indptr),
-                      shape=(len(cube), len(cube)))
-    total = near @ own
+    # each cube's run lists its occupied neighbours (itself among them, so no run is
+    # empty) in the offsets' order; the runs' sums are the neighbourhoods' moments
+    starts = np.zeros(len(cube), dtype=np.int64)
+    np.cumsum(there.reshape(len(cube), len(offsets)).sum(axis=1)[:-1], out=starts[1:])
+    total = np.add.reduceat(own[at[there]], starts, axis=0)
     count = total[:, 0]
     mean = total[:, 1:4] / count[:, None]
     xx, xy, xz, yy, yz, zz = (total[:, 4:] / count[:, None]).T
@@ -404,6 +410,7 @@ class FloorMap:
         self.heights = np.zeros(0)
         self.stamps = np.zeros(0)
         self.cell: Optional[float] = None
+        self._dense: Optional[Tuple[np.ndarray, int, int]] = None
 
     def __len__(self) -> int:
         return len(self.keys)
@@ -414,6 +421,7 @@ class FloorMap:
         if self.cell != cell or (len(self.stamps) and t < self.stamps.max()):
             self.clear()
             self.cell = cell
+        self._dense = None
         if len(keys):
             pos = np.searchsorted(self.keys, keys)
             pos_c = np.minimum(pos, max(len(self.keys) - 1, 0))
@@ -434,16 +442,32 @@ class FloorMap:
             self.keys, self.heights, self.stamps = \
                 self.keys[keep], self.heights[keep], self.stamps[keep]
 
+    def _grid(self) -> Tuple[np.ndarray, int, int]:
+        """
+        Return the whole map as a dense grid, built once per update: (heights, i0, j0).
+
+        Heights are NaN where unknown, with a NaN border two columns wide, so the column
+        (i, j) is ``heights[i - i0, j - j0]`` and every column next to a known one has its
+        eight neighbours inside.  The map spans what the sonar saw in ``floor_memory_s``:
+        some hundreds of columns a side at most.
+        """
+        if self._dense is None:
+            i, j = _unkeys(self.keys)
+            i0, j0 = int(i.min()) - 2, int(j.min()) - 2
+            grid = np.full((int(i.max()) - i0 + 3, int(j.max()) - j0 + 3), np.nan)
+            grid[i - i0, j - j0] = self.heights
+            self._dense = (grid, i0, j0)
+        return self._dense
+
     def lies_on(self, points: np.ndarray, centre: np.ndarray, half_side: float,
                 params: TerrainParams) -> np.ndarray:
         """
         Tell which points lie on the floor seen around ``centre``: (N,) bool.
 
-        :func:`_on_neighbour_floor` on the patch ``local(centre, half_side)`` would give
-        (False where nothing is known), read from the sorted keys at each point's column
-        and its eight neighbours instead of from a dense patch.  So returns a ping alone
-        could not place (the waterline, where a shore meets the surface, seen from one
-        side) are placed by what other pings saw.
+        :func:`_on_neighbour_floor` on the patch ``local(centre, half_side)`` (False where
+        nothing is known), read at each point's column and its eight neighbours.  So
+        returns a ping alone could not place (the waterline, where a shore meets the
+        surface, seen from one side) are placed by what other pings saw.
         """
         pts = np.asarray(points, float).reshape(-1, 3)
         out = np.zeros(len(pts), dtype=bool)
@@ -451,18 +475,24 @@ class FloorMap:
             return out
         c = self.cell
         w, ci, cj = self._patch(centre, half_side)
+        grid, i0, j0 = self._grid()
+        n, m = grid.shape
         i = np.floor(pts[:, 0] / c).astype(np.int64)
         j = np.floor(pts[:, 1] / c).astype(np.int64)
-        inside = (np.abs(i - ci) <= w) & (np.abs(j - cj) <= w)
+        # in the patch, and in the map's grid with its neighbours (else nothing is known
+        # around it)
+        inside = ((np.abs(i - ci) <= w) & (np.abs(j - cj) <= w) & (i - i0 >= 1)
+                  & (i - i0 <= n - 2) & (j - j0 >= 1) & (j - j0 <= m - 2))
         if not inside.any():
             return out
         # the nine columns around each point, (9, K); NaN unknown or off the patch
-        ni = i[inside][None, :] + _NINE[:, :1]
-        nj = j[inside][None, :] + _NINE[:, 1:]
-        keys = _keys(ni, nj)
-        at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
-        known = (self.keys[at] == keys) & (np.abs(ni - ci) <= w) & (np.abs(nj - cj) <= w)
-        nine = np.where(known, self.heights[at], np.nan)
+        ii, jj = i[inside], j[inside]
+        ni = ii[None, :] + _NINE[:, :1]
+        nj = jj[None, :] + _NINE[:, 1:]
+        nine = grid[ni - i0, nj - j0]
+        if ((ii - ci).min() <= -w or (ii - ci).max() >= w or (jj - cj).min() <= -w
+                or (jj - cj).max() >= w):
+            nine[(np.abs(ni - ci) > w) | (np.abs(nj - cj) > w)] = np.nan
         out[inside] = _on_floor(nine[4], np.fmin.reduce(nine, axis=0),
                                 np.fmax.reduce(nine, axis=0), pts[inside, 2], c, params)
         return out
@@ -479,15 +509,28 @@ class FloorMap:
             return None
         c = self.cell
         w, ci, cj = self._patch(centre, half_side)
-        i = self.keys >> 32
-        j = (self.keys & 0xFFFFFFFF).astype(np.int64)
-        j = np.where(j >= 2 ** 31, j - 2 ** 32, j)
-        near = (np.abs(i - ci) <= w) & (np.abs(j - cj) <= w)
-        if not near.any():
+        grid, i0, j0 = self._grid()
+        n, m = grid.shape
+        # the patch's rows and columns that the map's grid holds
+        a0, a1 = max(ci - w, i0), min(ci + w, i0 + n - 1)
+        b0, b1 = max(cj - w, j0), min(cj + w, j0 + m - 1)
+        if a0 > a1 or b0 > b1:
             return None
-        grid = np.full((2 * w + 1, 2 * w + 1), -np.inf)
-        grid[i[near] - ci + w, j[near] - cj + w] = self.heights[near]
-        return FloorGrid(grid, ci - w, cj - w, c)
+        part = grid[a0 - i0:a1 - i0 + 1, b0 - j0:b1 - j0 + 1]
+        known = np.isfinite(part)
+        if not known.any():
+            return None
+        heights = np.full((2 * w + 1, 2 * w + 1), -np.inf)
+        heights[a0 - ci + w:a1 - ci + w + 1, b0 - cj + w:b1 - cj + w + 1] = \
+            np.where(known, part, -np.inf)
+        return FloorGrid(heights, ci - w, cj - w, c)
+
+
+def _unkeys(keys: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Return the columns (i, j) of :func:`_keys` ``keys``."""
+    i = keys >> 32
+    j = (keys & 0xFFFFFFFF).astype(np.int64)
+    return i, np.where(j >= 2 ** 31, j - 2 ** 32, j)
 
 
 @dataclass(frozen=True)
