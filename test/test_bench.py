@@ -117,8 +117,10 @@ def test_bench_plant_quick_json_shape_and_files(tmp_path):
     assert {r['sensor'] for r in doc['sensor_step']} == {'lidar', 'sonar'}
     for r in doc['sensor_step']:
         assert r['points_median'] > 0 and 0 < r['median_ms'] <= r['p99_ms']
+        assert 0 < r['ingest_median_ms'] < r['total_median_ms'] <= r['total_p99_ms']
     assert set(doc['figures']) == {'slowest_real_time_factor', 'lidar_step_median_ms',
-                                   'sonar_step_median_ms'}
+                                   'sonar_step_median_ms', 'lidar_total_median_ms',
+                                   'sonar_total_median_ms'}
     for key in ('plant', 'sensor_step'):
         with open(tmp_path / f'{key}.csv') as f:
             assert [r['world'] for r in csv.DictReader(f)] == [r['world'] for r in doc[key]]

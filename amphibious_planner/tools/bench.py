@@ -90,7 +90,8 @@ def _print_plant(result: Dict) -> None:
               f'{r["plant_only_factor"]:6.1f}x)')
     for r in result['sensor_step']:
         print(f'{r["medium"]:5s} {r["sensor"]} ({r["beams"]} beams, {r["points_median"]} '
-              f'returns): step median {r["median_ms"]} ms p99 {r["p99_ms"]} ms')
+              f'returns): step median {r["median_ms"]} ms p99 {r["p99_ms"]} ms; with the '
+              f'ingest (terrain filter, obstacle set) {r["total_median_ms"]} ms')
 
 
 def _print_loop(result: Dict) -> None:

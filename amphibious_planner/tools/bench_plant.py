@@ -23,6 +23,7 @@ from .bench_worlds import barn_keys, barn_world, generate
 from .common import shipped_section
 from ..core.config import medium_limits, planner_config
 from ..core.hybrid import HybridPlanner
+from ..core.sensor_points import scan_points
 from ..resources import world_path
 from ..sim.profiles import RobotRig
 from ..sim.world import load_world
@@ -72,7 +73,15 @@ def plant_speed(seconds: float, progress: Callable, barn: Optional[str]) -> List
 
 
 def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
-    """Planner step (mounts + terrain filter + plan) on a lidar sweep and a sonar ping."""
+    """
+    Planner work per sensor message, split as the planner node does it.
+
+    *Ingest* is what the node does when a scan or a ping arrives (the mount, the terrain
+    filter, the obstacle set built ahead of the cycle: ``prepare_obstacles``); the *step*
+    is its control cycle on that set (``plan`` and the work put off until after the
+    command, ``finish_cycle``), what its diagnostics report as ``cycle_ms``; per message
+    the two add up to the *total*.
+    """
     values = shipped_section('planner')
     cfg = planner_config(values)
     limits = medium_limits(shipped_section('dynamics_server'))
@@ -81,7 +90,7 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
     rows = []
     for medium, world, sensor in cases:
         rig = RobotRig(world, seed=0)
-        times, points = [], []
+        ingest, step, points = [], [], []
         planner = HybridPlanner(cfg)
         planner.set_goal(world.goal)
         for k in range(reps):
@@ -89,29 +98,36 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
             o = rig.odometry
             if sensor == 'lidar':
                 spec = rig.lidar.spec
-                from ..core.sensor_points import scan_points
                 raw = scan_points(rig.lidar.scan(truth), spec.angle_min,
                                   spec.angle_increment, spec.range_min, spec.range_max)
                 frame = rig.lidar.mount.frame
             else:
                 raw = rig.sonar.ping(truth)
                 frame = rig.sonar.mount.frame
+            t = 0.1 * k
             t0 = time.perf_counter()
             pts, origin = rig.frames.to_odom(frame, raw, o.position, o.rotation)
-            pts = planner.terrain_filter(pts, origin, o.position, o.rotation, medium,
-                                         0.1 * k, planar_scan=sensor == 'lidar')
-            res = planner.plan(rig.state(), pts, medium, limits[medium], 0.1 * k)
+            pts = planner.terrain_filter(pts, origin, o.position, o.rotation, medium, t,
+                                         planar_scan=sensor == 'lidar')
+            planner.prepare_obstacles(pts, o.position, medium, limits[medium])
+            t1 = time.perf_counter()
+            res = planner.plan(rig.state(), pts, medium, limits[medium], t)
             planner.finish_cycle()
-            times.append(1e3 * (time.perf_counter() - t0))
+            t2 = time.perf_counter()
+            ingest.append(1e3 * (t1 - t0))
+            step.append(1e3 * (t2 - t1))
             points.append(len(raw))
             rig.advance(res.command, 0.1)
-        a = np.array(times)
+        a, b = np.array(step), np.array(ingest)
         rows.append({'medium': medium, 'world': world.name, 'sensor': sensor,
                      'beams': 720 if sensor == 'lidar' else 2048,
                      'points_median': int(np.median(points)),
                      'median_ms': round(float(np.median(a)), 3),
                      'p90_ms': round(float(np.percentile(a, 90)), 3),
                      'p99_ms': round(float(np.percentile(a, 99)), 3),
+                     'ingest_median_ms': round(float(np.median(b)), 3),
+                     'total_median_ms': round(float(np.median(a + b)), 3),
+                     'total_p99_ms': round(float(np.percentile(a + b, 99)), 3),
                      'cycles': reps})
     return rows
 
@@ -127,4 +143,6 @@ def run_plant(quick: bool, progress: Callable, barn: Optional[str] = None) -> Di
     return {'plant': speed, 'sensor_step': step,
             'figures': {'slowest_real_time_factor': min(r['real_time_factor'] for r in speed),
                         'lidar_step_median_ms': step[0]['median_ms'],
-                        'sonar_step_median_ms': step[1]['median_ms']}}
+                        'sonar_step_median_ms': step[1]['median_ms'],
+                        'lidar_total_median_ms': step[0]['total_median_ms'],
+                        'sonar_total_median_ms': step[1]['total_median_ms']}}
