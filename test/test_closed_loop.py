@@ -77,12 +77,14 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
     ros.spin_for(0.5)
     t_last = rec.odom_t[-1]
     assert ros.spin_until(lambda: rec.now() > t_last + 2.0, timeout=10.0)
-    # planner: odom_timeout 0.25 s at 10 Hz -> zero within 0.25 s + one 0.1 s period
+    # planner: odom_timeout 0.25 s at 10 Hz -> zero within 0.25 s + one 0.1 s period,
+    # + 0.6 s simulated for the host: at 2x, 0.3 s of wall time for the planner's cycle and
+    # this recorder's reception on a loaded 2-core machine (seen: 0.51 s simulated there)
+    bound = 0.25 + 0.1 + 0.6
     stopped = [t for (t, c, _, _, s) in rec.cmds
                if t > t_last and s == 'odometry_stale' and c.linear.x == 0.0]
-    # (+0.3 s simulated: at 2x a planner cycle delayed 150 ms by a loaded host)
-    assert stopped and stopped[0] - t_last <= 0.25 + 0.1 + 0.3, (stopped[:3], t_last)
-    moving_after = [c for (t, c, _, _, _) in rec.cmds if t > t_last + 0.65]
+    assert stopped and stopped[0] - t_last <= bound, (stopped[:3], t_last)
+    moving_after = [c for (t, c, _, _, _) in rec.cmds if t > t_last + bound]
     assert moving_after and all(c.linear.x == 0.0 and c.angular.z == 0.0
                                 for c in moving_after)
     fut = client.set_parameters([Parameter('publish_odom', Parameter.Type.BOOL, True)])
