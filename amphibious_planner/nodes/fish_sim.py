@@ -235,7 +235,7 @@ class FishSim(Node):
         self._truth_pub.publish(pose_to_odom(truth.position, truth.rotation,
                                              truth.body_velocity, truth.yaw_rate, stamp,
                                              self.get_parameter('world_frame').value, base))
-        clearance = float(self.world.clearance(truth.position[None])[0])
+        clearance = float(self.world.clearance(truth.position[None], truth.t)[0])
         self.min_clearance = min(self.min_clearance, clearance)
         if self.sim_time + 1e-9 >= self._next_pressure:
             self._next_pressure += 1.0 / self.get_parameter('pressure_rate').value
@@ -275,7 +275,7 @@ class FishSim(Node):
                                                     sonar.mount.frame))
             return
         s = rig.plant.state
-        pts = rig.sensor.sense(s.position)
+        pts = rig.sensor.sense(s.position, truth.t)
         out_frame = self.get_parameter('obstacles_frame').value
         if out_frame == base:
             c, sn = math.cos(s.yaw), math.sin(s.yaw)

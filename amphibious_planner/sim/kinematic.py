@@ -122,7 +122,8 @@ class KinematicPlant:
     :class:`FishModel` behind the plant interface (the ``ideal`` profile's plant).
 
     The body is level (rotation about z only), the velocity is what the model integrates,
-    and a contact is the robot disc (``world.robot_radius``) touching an obstacle surface.
+    and a contact is the robot disc (``world.robot_radius``) touching an obstacle surface
+    (a moving one where it is at that instant).
     """
 
     name = 'kinematic'
@@ -150,7 +151,7 @@ class KinematicPlant:
         """Advance the model by ``dt`` under ``command``."""
         self.state = self.model.step(self.state, np.asarray(command, float), dt)
         self._t += dt
-        clearance = float(self.world.clearance(self.state.position[None])[0])
+        clearance = float(self.world.clearance(self.state.position[None], self._t)[0])
         touching = clearance < 0.0
         if touching and not self._touching:
             self._contacts += 1

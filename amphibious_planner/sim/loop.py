@@ -192,7 +192,7 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
         # On land the point moves in the horizontal plane, as the hybrid planner does.
         on_land = planar or world.medium_at(q[None])[0] == 'land'
         goal_p = np.array([goal[0], goal[1], q[2]]) if planar else goal
-        obstacles = cfg.obstacle_set(sensor.sense(q), q, crop, on_land)
+        obstacles = cfg.obstacle_set(sensor.sense(q, i * dt), q, crop, on_land)
         nearest = obstacles.nearest_per_obstacle(q, p.rho0 + r)
         if method == 'traditional_apf':
             forces = traditional_forces(q, goal_p, nearest, p.k_att, p.k_rep, p.rho0, r)
@@ -224,14 +224,15 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
         q = q_new
         path.append(q.copy())
         step_times.append(time.perf_counter() - t0)
-        if world.clearance(q[None])[0] < 0.0:
+        if world.clearance(q[None], (i + 1) * dt)[0] < 0.0:
             collided, status = True, 'collided'
             break
     wall = time.perf_counter() - t_start
     positions = np.array(path)
+    times = dt * np.arange(len(positions))
     true_media = list(world.medium_at(positions))
     switches = sum(1 for a, b in zip(true_media, true_media[1:]) if a != b)
-    clear = world.clearance(positions)
+    clear = world.clearance(positions, times)
     return SimulationResult(
         world=world.name, method=method, reached=reached, collided=collided, status=status,
         steps=iterations, sim_time_s=iterations * dt, wall_time_s=wall,
@@ -243,7 +244,7 @@ def _point_apf(world: World, method: str, cfg: PlannerConfig,
         virtual_goals=vgm.escapes if method == 'improved_apf' else 0,
         positions=positions, commands=np.zeros((len(positions), 3)),
         media=true_media, true_media=true_media, statuses=[status] * len(positions),
-        obstacle_distances=world.obstacle_distances(positions),
+        obstacle_distances=world.obstacle_distances(positions, times),
         virtual_goal_points=list(vgm.used))
 
 
@@ -320,7 +321,8 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
             break
     wall = time.perf_counter() - t_start
     pos = np.array(positions)
-    clear = world.clearance(pos)
+    times = dt * np.arange(len(pos))        # each position's moment (moving obstacles)
+    clear = world.clearance(pos, times)
     return SimulationResult(
         world=world.name, method=method, reached=reached, collided=collided, status=status,
         steps=len(commands), sim_time_s=len(commands) * dt, wall_time_s=wall,
@@ -335,7 +337,8 @@ def _fish_loop(world: World, method: str, cfg: PlannerConfig, limits, transition
         odometry_error_m=rig.odometry_error(),
         positions=pos, commands=np.array(commands).reshape(-1, 3), media=media,
         true_media=true_media, statuses=statuses, limits=limit_log,
-        obstacle_distances=world.obstacle_distances(pos), virtual_goal_points=vg_points)
+        obstacle_distances=world.obstacle_distances(pos, times),
+        virtual_goal_points=vg_points)
 
 
 def true_goal_distance(world: World, positions: np.ndarray, planar: bool) -> np.ndarray:

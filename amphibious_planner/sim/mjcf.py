@@ -7,7 +7,7 @@ Geoms, by group (rays and contacts tell them apart by it):
   above the surface: the world's cylinders have no ends); ``points`` given a size, as
   sensors and contacts need one: a point on the ground is a post of :data:`POINT_RADIUS`
   and :data:`POST_HEIGHT` (a wall of points is a fence a lidar sees), any other a ball of
-  that radius.
+  that radius.  A moving obstacle's geoms sit on a mocap body that the plant moves.
 * group 2, terrain, following :meth:`World.ground_z` exactly: without water a ground plane
   at z = 0; with water, for a convex shoreline polygon, the union of convex pieces: per
   polygon edge a land slab outside the edge's line (top at the surface) and a tilted slab
@@ -27,7 +27,7 @@ a contact is a touch.
 
 from dataclasses import dataclass
 import math
-from typing import List
+from typing import Dict, List, Tuple
 
 import numpy as np
 
@@ -196,34 +196,50 @@ def terrain_geoms(world: World) -> List[str]:
 
 
 def obstacle_geoms(world: World) -> List[str]:
-    """MJCF geoms of the obstacles (group 1), named ``obstacle_<i>``."""
+    """
+    MJCF of the obstacles (geoms of group 1, named ``obstacle_<i>``).
+
+    A static obstacle is geoms of the world body; a moving one (``motion``) is a mocap body
+    ``moving_<j>`` (j: its index in ``world.obstacle_labels``) at the obstacle's reference
+    point holding its geoms, which the plant moves along the motion.
+    """
     lo, hi = world.bounds
     z_lo = float(lo[2]) - 1.0
     if world.water is not None:
         z_lo = min(z_lo, world.water.surface_z - world.water.depth - 1.0)
     z_hi = float(hi[2]) + 3.0
-    out = []
     common = f'group="{GROUP_OBSTACLE}" contype="4" conaffinity="1" friction="0.5 0.005 0.0001"'
-    k = 0
+    motions = world.motions or (None,) * world.obstacle_count
+    entries: List[List[Tuple[str, np.ndarray, str]]] = []     # per obstacle: its geoms
     for s in world.spheres:
-        out.append(f'<geom name="obstacle_{k}" type="sphere" pos="{_fmt(s[:3])}" '
-                   f'size="{s[3]:.9g}" {common}/>')
-        k += 1
+        entries.append([('sphere', s[:3], f'{s[3]:.9g}')])
     for c in world.cylinders:
-        out.append(f'<geom name="obstacle_{k}" type="cylinder" '
-                   f'pos="{_fmt([c[0], c[1], 0.5 * (z_lo + z_hi)])}" '
-                   f'size="{c[2]:.9g} {0.5 * (z_hi - z_lo):.9g}" {common}/>')
-        k += 1
+        entries.append([('cylinder', np.array([c[0], c[1], 0.5 * (z_lo + z_hi)]),
+                         f'{c[2]:.9g} {0.5 * (z_hi - z_lo):.9g}')])
     ground = world.ground_z(world.points) if len(world.points) else np.zeros(0)
-    for p, g in zip(world.points, ground):
+    groups: Dict[int, List[Tuple[str, np.ndarray, str]]] = {}
+    for p, g, grp in zip(world.points, ground, world.point_groups):
         if abs(p[2] - g) <= 0.01:
-            out.append(f'<geom name="obstacle_{k}" type="cylinder" '
-                       f'pos="{_fmt([p[0], p[1], g + 0.5 * POST_HEIGHT])}" '
-                       f'size="{POINT_RADIUS} {0.5 * POST_HEIGHT}" {common}/>')
+            geom = ('cylinder', np.array([p[0], p[1], g + 0.5 * POST_HEIGHT]),
+                    f'{POINT_RADIUS} {0.5 * POST_HEIGHT}')
         else:
-            out.append(f'<geom name="obstacle_{k}" type="sphere" pos="{_fmt(p)}" '
-                       f'size="{POINT_RADIUS}" {common}/>')
-        k += 1
+            geom = ('sphere', p, f'{POINT_RADIUS}')
+        groups.setdefault(int(grp), []).append(geom)
+    entries += [groups[g] for g in sorted(groups)]
+    out = []
+    k = 0
+    for j, (geoms, motion) in enumerate(zip(entries, motions)):
+        origin = np.zeros(3) if motion is None else motion.start
+        lines = []
+        for kind, pos, size in geoms:
+            lines.append(f'<geom name="obstacle_{k}" type="{kind}" pos="{_fmt(pos - origin)}" '
+                         f'size="{size}" {common}/>')
+            k += 1
+        if motion is None:
+            out += lines
+        else:
+            out += [f'<body name="moving_{j}" mocap="true" pos="{_fmt(origin)}">'] + lines + \
+                ['</body>']
     return out
 
 

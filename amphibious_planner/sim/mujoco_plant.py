@@ -16,7 +16,9 @@ what the fins can deliver bounds it (:class:`FinDrive`).  Everything else is phy
   mu = 0.85) and by the speed of the fin wave; with the fins at rest the body's own
   friction (0.85) holds it;
 * collisions are MuJoCo contacts between the fish and an obstacle geom: counted (onsets)
-  with the deepest penetration; ground and bottom contacts do not count.
+  with the deepest penetration; ground and bottom contacts do not count;
+* a moving obstacle is a mocap body put where its motion has it before every physics step
+  (kinematic: it pushes the fish, nothing pushes it).
 
 A command of exactly zero on every axis is the stop: the fins stop (a fin-driven fish
 cannot hold station), so it coasts to rest against drag, drifts with the water and sinks at
@@ -200,6 +202,9 @@ class MujocoPlant:
         # inside the (convex) water polygon: n . p >= offset for every edge's inward normal
         self._inside = None if water is None else _half_planes(water.polygon)
         self._inside_array = None if water is None else np.array(self._inside)
+        # the moving obstacles' mocap bodies: (mocap index, motion)
+        self._movers = [(int(m.body_mocapid[m.body(f'moving_{j}').id]), motion)
+                        for j, motion in enumerate(world.motions) if motion is not None]
         self._contacts = _Contacts()
         self._touching = False
         self._onsets = 0
@@ -296,6 +301,8 @@ class MujocoPlant:
             fx, fy, fz = fx + f[0], fy + f[1], fz + f[2]
             tz += tau
         d.xfrc_applied[self.fish] = (fx, fy, fz, tx, ty, tz)
+        for mocap, motion in self._movers:
+            d.mocap_pos[mocap] = motion.position(d.time)
         self._mj.mj_step(m, d)
         self._contacts = contacts = self._read_contacts()
         if contacts.obstacle and not self._touching:

@@ -3,9 +3,10 @@ Simulated perception: obstacle surface points within a sensor range.
 
 The simulator (offline ``simulate`` and the ``fish_sim`` node) samples every obstacle's
 surface once at ``resolution`` and, each cycle, returns the samples within ``range`` of
-the robot, optionally with Gaussian noise from a seeded generator.  There is no
-occlusion: a range-limited omnidirectional sensor (sonar ring / lidar without shadows),
-which is what the planner is tested against; the planner itself never assumes it.
+the robot (a moving obstacle's where it is then), optionally with Gaussian noise from a
+seeded generator.  There is no occlusion: a range-limited omnidirectional sensor (sonar
+ring / lidar without shadows), which is what the planner is tested against; the planner
+itself never assumes it.
 """
 
 import math
@@ -43,34 +44,54 @@ def sample_cylinder(center_xy: np.ndarray, radius: float, z_lo: float, z_hi: flo
 
 def world_surface_points(world: World, resolution: float) -> np.ndarray:
     """Every obstacle surface of ``world`` sampled at ``resolution``; (N, 3) metres."""
-    parts = [np.zeros((0, 3))]
-    for s in world.spheres:
-        parts.append(sample_sphere(s[:3], s[3], resolution))
+    return np.concatenate(_surfaces(world, resolution))
+
+
+def _surfaces(world: World, resolution: float):
+    """Each obstacle's surface samples, in ``obstacle_labels`` order; a list of (n, 3)."""
+    parts = [sample_sphere(s[:3], s[3], resolution) for s in world.spheres]
     z_lo, z_hi = (0.0, 0.0) if world.is_planar else (world.bounds[0, 2], world.bounds[1, 2])
-    for c in world.cylinders:
-        parts.append(sample_cylinder(c[:2], c[2], z_lo, z_hi, resolution))
-    parts.append(world.points)
-    return np.concatenate(parts)
+    parts += [sample_cylinder(c[:2], c[2], z_lo, z_hi, resolution) for c in world.cylinders]
+    if len(world.points):
+        parts += [world.points[world.point_groups == g]
+                  for g in range(int(world.point_groups.max()) + 1)]
+    return parts or [np.zeros((0, 3))]
 
 
 class SimulatedSensor:
-    """Range-limited obstacle sensing against a world's sampled surfaces."""
+    """
+    Range-limited obstacle sensing against a world's sampled surfaces.
+
+    A moving obstacle's samples move with it (:meth:`World.at`): ``sense`` at time ``t``
+    returns them where the obstacle is then.
+    """
 
     def __init__(self, world: World, sensor_range: float = 3.0, resolution: float = 0.05,
                  noise_std: float = 0.0, seed: Optional[int] = 0):
         self.world = world
         self.sensor_range = float(sensor_range)
         self.noise_std = float(noise_std)
-        self.surface = world_surface_points(world, resolution)
+        parts = _surfaces(world, resolution)
+        moving = [i for i, m in enumerate(world.motions) if m is not None]
+        still = [p for i, p in enumerate(parts) if i not in set(moving)]
+        self.surface = np.concatenate(still) if still else np.zeros((0, 3))
         self._tree = cKDTree(self.surface) if len(self.surface) else None
+        self._moving = [(world.motions[i], parts[i]) for i in moving]
         self._rng = np.random.default_rng(seed)
 
-    def sense(self, position: np.ndarray) -> np.ndarray:
-        """Return (M, 3) obstacle points within range of ``position`` (world frame)."""
-        if self._tree is None:
-            return np.zeros((0, 3))
-        idx = self._tree.query_ball_point(np.asarray(position, float), self.sensor_range)
-        pts = self.surface[np.sort(np.asarray(idx, dtype=np.int64))]
+    def sense(self, position: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """Return (M, 3) obstacle points within range of ``position`` at ``t`` (world frame)."""
+        q = np.asarray(position, float)
+        pts = np.zeros((0, 3))
+        if self._tree is not None:
+            idx = self._tree.query_ball_point(q, self.sensor_range)
+            pts = self.surface[np.sort(np.asarray(idx, dtype=np.int64))]
+        if self._moving:
+            moved = [samples + motion.displacement(float(t))
+                     for motion, samples in self._moving]
+            moved = np.concatenate(moved)
+            near = np.einsum('ij,ij->i', moved - q, moved - q) <= self.sensor_range ** 2
+            pts = np.concatenate([pts, moved[near]])
         if self.noise_std > 0.0 and len(pts):
             pts = pts + self._rng.normal(0.0, self.noise_std, pts.shape)
         return pts

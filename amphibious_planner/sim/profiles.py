@@ -63,7 +63,7 @@ class IdealRig:
         return s.position.copy(), yaw_matrix(s.yaw), np.array([s.v, 0.0, s.vz]), s.w
 
     def observe(self, planner, medium: str, t: float) -> np.ndarray:
-        return self.sensor.sense(self.plant.state.position)
+        return self.sensor.sense(self.plant.state.position, t)
 
     def advance(self, command: np.ndarray, dt: float) -> Truth:
         return self.plant.step(command, dt)

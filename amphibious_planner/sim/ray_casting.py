@@ -39,16 +39,22 @@ class StaticScene:
     :param groups: geom groups to include.
     :param exclude_body: the body whose geoms are never hit (the sensor's own).
     :raises ValueError: a geom of those groups that the caster does not model (another
-        type, a tilted cylinder, or one on a moving body); use ``mj_multiRay`` there.
+        type, a tilted cylinder, or one on a moving body other than a sphere or an upright
+        cylinder on a mocap body, which is read where it is at each cast); use
+        ``mj_multiRay`` there.
     """
 
     def __init__(self, model, data, groups, exclude_body: int):
         keep = np.isin(model.geom_group, list(groups)) & (model.geom_bodyid != exclude_body)
         ids = np.flatnonzero(keep)
-        moving = ids[model.body_weldid[model.geom_bodyid[ids]] != 0]
+        body = model.geom_bodyid[ids]
+        mocap = model.body_mocapid[body] >= 0
+        moving = ids[(model.body_weldid[body] != 0) & ~mocap]
         if len(moving):
             raise ValueError(f'geom {int(moving[0])} is on a moving body')
         types = model.geom_type[ids]
+        if np.any(mocap & ~np.isin(types, (SPHERE, CYLINDER))):
+            raise ValueError('a mocap body holds a geom other than a sphere or a cylinder')
         unknown = ids[~np.isin(types, (PLANE, SPHERE, CYLINDER, BOX))]
         if len(unknown):
             raise ValueError(f'geom {int(unknown[0])} has type {int(model.geom_type[unknown[0]])}')
@@ -59,6 +65,10 @@ class StaticScene:
         if cyl.any() and not np.allclose(mat[cyl][:, :, 2], [0.0, 0.0, 1.0], atol=1e-9):
             raise ValueError('a cylinder is not upright')
         round_ = (types == SPHERE) | cyl
+        # geoms on mocap bodies (moving obstacles, translated only) are read again per cast
+        self._data = data
+        self._round_ids = ids[round_]
+        self._moving_rows = np.flatnonzero(mocap[round_])
         self._round_xyz = pos[round_]
         self._round_r = size[round_, 0]
         # an upright cylinder's half height; a sphere's is its radius, but tested as a sphere
@@ -94,6 +104,9 @@ class StaticScene:
 
     # ---------------------------------------------------------------- spheres, cylinders
     def _cast_round(self, o, d, cutoff, best) -> None:
+        if len(self._moving_rows):
+            rows = self._moving_rows
+            self._round_xyz[rows] = self._data.geom_xpos[self._round_ids[rows]]
         rel = self._round_xyz - o
         r = self._round_r
         near = np.linalg.norm(rel, axis=1) - self._round_reach <= cutoff

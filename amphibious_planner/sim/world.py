@@ -10,13 +10,14 @@ until it reaches ``depth``, so a crawling fish walks down the shore into deep wa
 of stepping off a cliff, and the pressure rises smoothly while it does.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import os
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .motion import Motion
 from ..core.medium_detector import GRAVITY
 from ..core.yaml_files import load_yaml_text, read_text, YamlFileError
 
@@ -85,6 +86,9 @@ class World:
     bounds: np.ndarray  # (2, 3): min and max corner
     source: str = '<memory>'
     obstacle_labels: Tuple[str, ...] = field(default=())
+    #: One entry per obstacle (``obstacle_labels`` order): its :class:`Motion`, or None for
+    #: a static one; empty when nothing moves.
+    motions: Tuple[Optional[Motion], ...] = field(default=())
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -97,16 +101,45 @@ class World:
         return bool(np.allclose(zs, 0.0)) if zs else True
 
     @property
+    def moving(self) -> bool:
+        """Return True when some obstacle moves (``motion`` in the world file)."""
+        return any(m is not None for m in self.motions)
+
+    def at(self, t: float) -> 'World':
+        """
+        Return a static snapshot: every obstacle where its motion has it at time ``t``.
+
+        Without moving obstacles, the world itself.
+        """
+        if not self.moving:
+            return self
+        sph, cyl, pts = self.spheres.copy(), self.cylinders.copy(), self.points.copy()
+        ns, nc = len(sph), len(cyl)
+        for i, m in enumerate(self.motions):
+            if m is None:
+                continue
+            d = m.displacement(float(t))
+            if i < ns:
+                sph[i, :3] += d
+            elif i < ns + nc:
+                cyl[i - ns, :2] += d[:2]
+            else:
+                pts[self.point_groups == i - ns - nc] += d
+        return replace(self, spheres=sph, cylinders=cyl, points=pts, motions=())
+
+    @property
     def obstacle_count(self) -> int:
         """Return the number of world-file obstacle entries."""
         n_groups = int(self.point_groups.max()) + 1 if len(self.point_groups) else 0
         return len(self.spheres) + len(self.cylinders) + n_groups
 
-    def obstacle_distances(self, q: np.ndarray) -> np.ndarray:
+    def obstacle_distances(self, q: np.ndarray, t=None) -> np.ndarray:
         """
         Distance from points to each obstacle's surface (negative inside).
 
         :param q: (N, 3) float64, metres.
+        :param t: the time of each point, a scalar or (N,), s: moving obstacles are where
+            their motion has them then.  None: where they start.
         :return: (N, n_obstacles) float64, metres, columns in ``obstacle_labels`` order.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -126,16 +159,38 @@ class World:
             cols.append(per_group)
         if not cols:
             return np.full((len(q), 0), np.inf)
-        return np.concatenate(cols, axis=1)
+        out = np.concatenate(cols, axis=1)
+        if t is not None and self.moving:
+            self._moving_distances(q, np.broadcast_to(np.asarray(t, float), (len(q),)), out)
+        return out
 
-    def clearance(self, q: np.ndarray) -> np.ndarray:
+    def _moving_distances(self, q: np.ndarray, t: np.ndarray, out: np.ndarray) -> None:
+        """Overwrite the moving obstacles' columns of ``out`` with their distances at ``t``."""
+        ns, nc = len(self.spheres), len(self.cylinders)
+        for i, m in enumerate(self.motions):
+            if m is None:
+                continue
+            rel = q - m.displacement(t)          # the point as seen from the unmoved obstacle
+            if i < ns:
+                s = self.spheres[i]
+                out[:, i] = np.linalg.norm(rel - s[:3], axis=1) - s[3]
+            elif i < ns + nc:
+                c = self.cylinders[i - ns]
+                out[:, i] = np.linalg.norm(rel[:, :2] - c[:2], axis=1) - c[2]
+            else:
+                group = self.points[self.point_groups == i - ns - nc]
+                out[:, i] = np.linalg.norm(rel[:, None, :] - group[None, :, :],
+                                           axis=2).min(axis=1)
+
+    def clearance(self, q: np.ndarray, t=None) -> np.ndarray:
         """
         Clearance of the robot (a sphere of ``robot_radius``) at positions ``q``.
 
         :param q: (N, 3) or (3,) float64, metres.
+        :param t: the time of each position (scalar or (N,)), s, for moving obstacles.
         :return: (N,) float64, metres; negative means collision.  +inf without obstacles.
         """
-        d = self.obstacle_distances(q)
+        d = self.obstacle_distances(q, t)
         if d.shape[1] == 0:
             return np.full(d.shape[0], np.inf)
         return d.min(axis=1) - self.robot_radius
@@ -340,6 +395,7 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
     points: List[np.ndarray] = []
     groups: List[np.ndarray] = []
     labels_s, labels_c, labels_p = [], [], []
+    moves_s, moves_c, moves_p = [], [], []      # each entry's motion block, or None
     obstacles = doc.get('obstacles', []) or []
     if not isinstance(obstacles, list):
         r.fail('obstacles', f'expected a list, got {type(obstacles).__name__}')
@@ -357,19 +413,24 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
             r.fail(key, 'expected a mapping with a "type" (sphere, cylinder, points)')
         kind = ob['type']
         if kind == 'sphere':
-            ob = r.mapping(ob, key, {'type', 'center', 'radius'}, ['center', 'radius'])
+            ob = r.mapping(ob, key, {'type', 'center', 'radius', 'motion'},
+                           ['center', 'radius'])
             c = r.vector(ob['center'], f'{key}.center')
             rad = r.number(ob['radius'], f'{key}.radius', positive=True)
             spheres.append([*c, rad])
             labels_s.append(f'{key} (sphere)')
+            moves_s.append(_motion_block(r, ob, key, c, np.full(3, rad), planar=False))
         elif kind == 'cylinder':
-            ob = r.mapping(ob, key, {'type', 'center', 'radius'}, ['center', 'radius'])
+            ob = r.mapping(ob, key, {'type', 'center', 'radius', 'motion'},
+                           ['center', 'radius'])
             c = r.vector(ob['center'], f'{key}.center', sizes=(2,))
             rad = r.number(ob['radius'], f'{key}.radius', positive=True)
             cylinders.append([*c, rad])
             labels_c.append(f'{key} (cylinder)')
+            moves_c.append(_motion_block(r, ob, key, np.array([c[0], c[1], 0.0]),
+                                         np.array([rad, rad, 0.0]), planar=True))
         elif kind == 'points':
-            ob = r.mapping(ob, key, {'type', 'points'}, ['points'])
+            ob = r.mapping(ob, key, {'type', 'points', 'motion'}, ['points'])
             pts = ob['points']
             if not isinstance(pts, list) or not pts:
                 r.fail(f'{key}.points', 'expected a non-empty list of [x, y, z]')
@@ -380,6 +441,9 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
             groups.append(np.full(len(arr), len(points), dtype=int))
             points.append(arr)
             labels_p.append(f'{key} (points)')
+            centroid = arr.mean(axis=0)
+            moves_p.append(_motion_block(r, ob, key, centroid,
+                                         np.abs(arr - centroid).max(axis=0), planar=False))
         else:
             r.fail(f'{key}.type', f'expected sphere, cylinder or points, got {kind!r}')
 
@@ -415,21 +479,106 @@ def world_from_document(doc, source: str = '<document>', default_name: str = 'wo
         if np.any(hi < lo):
             r.fail('bounds', f'max {hi.tolist()} is below min {lo.tolist()}')
     else:
-        lo, hi = _default_bounds(start_pos, goal_pos, sph, cyl, pts_arr, water)
+        blocks = [b for b in moves_s + moves_c + moves_p if b is not None]
+        route = [b.route for b in blocks if b.route is not None]
+        lo, hi = _default_bounds(start_pos, goal_pos, sph, cyl, pts_arr, water,
+                                 np.concatenate(route) if route else np.zeros((0, 3)))
+    motions = tuple(None if b is None else b.motion(r, lo, hi)
+                    for b in moves_s + moves_c + moves_p)
 
     world = World(name=name, start=start_pos, start_yaw=start_yaw, goal=goal_pos,
                   goal_tolerance=tol, robot_radius=radius, spheres=sph, cylinders=cyl,
                   points=pts_arr, point_groups=grp_arr, water=water,
                   bounds=np.stack([lo, hi]), source=source,
-                  obstacle_labels=tuple(labels_s + labels_c + labels_p))
+                  obstacle_labels=tuple(labels_s + labels_c + labels_p),
+                  motions=motions if any(m is not None for m in motions) else ())
     _check_pose(r, world, 'start.position', start_pos)
     _check_pose(r, world, 'goal.position', goal_pos)
     return world
 
 
-def _default_bounds(start, goal, sph, cyl, pts, water) -> Tuple[np.ndarray, np.ndarray]:
+@dataclass
+class _MotionBlock:
+    """A parsed, checked ``motion`` block; :meth:`motion` resolves the box (bounds known)."""
+
+    key: str
+    start: np.ndarray               # the entry's reference point
+    extent: np.ndarray              # its half size about that point per axis
+    velocity: Optional[np.ndarray] = None
+    box: Optional[Tuple[np.ndarray, np.ndarray]] = None
+    route: Optional[np.ndarray] = None      # the waypoints, (W, 3)
+    speed: float = 0.0
+    loop: bool = True
+
+    def motion(self, r: '_Reader', lo: np.ndarray, hi: np.ndarray) -> Motion:
+        if self.velocity is None:
+            route = np.vstack([self.start[None], self.route] +
+                              ([self.start[None]] if self.loop else []))
+            return Motion(self.start, route=route, speed=self.speed, loop=self.loop)
+        b_lo, b_hi = self.box if self.box is not None else (lo, hi)
+        low, high = b_lo + self.extent, b_hi - self.extent
+        fixed = self.velocity == 0.0        # an axis it does not move along is not bounded
+        low, high = np.where(fixed, self.start, low), np.where(fixed, self.start, high)
+        where = f'{self.key}.motion.box' if self.box is not None else 'bounds'
+        if np.any(high < low):
+            r.fail(where, f'too small for {self.key} ({(2.0 * self.extent).tolist()} m '
+                          'across) to move in')
+        if np.any(self.start < low - 1e-9) or np.any(self.start > high + 1e-9):
+            r.fail(where, f'{self.key} does not lie wholly inside it at the start')
+        return Motion(self.start, velocity=self.velocity, low=low, high=high)
+
+
+def _motion_block(r: '_Reader', ob: Dict[str, Any], key: str, start: np.ndarray,
+                  extent: np.ndarray, planar: bool) -> Optional[_MotionBlock]:
+    """Check an obstacle's ``motion`` (``planar``: a cylinder, which moves horizontally)."""
+    if ob.get('motion') is None:
+        return None
+    k = f'{key}.motion'
+    m = r.mapping(ob['motion'], k, {'velocity', 'box', 'waypoints', 'speed', 'loop'})
+    if ('velocity' in m) == ('waypoints' in m):
+        r.fail(k, 'give either velocity (bouncing) or waypoints (with speed)')
+    block = _MotionBlock(key, start, extent)
+    if 'velocity' in m:
+        unknown = sorted({'speed', 'loop'} & set(m))
+        if unknown:
+            r.fail(f'{k}.{unknown[0]}', 'belongs to waypoints, not to velocity')
+        v = r.vector(m['velocity'], f'{k}.velocity', sizes=(2, 3) if planar else (3,))
+        if planar and len(v) == 3 and v[2] != 0.0:
+            r.fail(f'{k}.velocity', 'a cylinder moves horizontally: vz must be 0')
+        block.velocity = np.array([v[0], v[1], 0.0 if planar else v[2]])
+        if m.get('box') is not None:
+            bd = r.mapping(m['box'], f'{k}.box', {'min', 'max'}, ['min', 'max'])
+            b_lo = r.vector(bd['min'], f'{k}.box.min')
+            b_hi = r.vector(bd['max'], f'{k}.box.max')
+            if np.any(b_hi < b_lo):
+                r.fail(f'{k}.box', f'max {b_hi.tolist()} is below min {b_lo.tolist()}')
+            block.box = (b_lo, b_hi)
+        return block
+    if 'box' in m:
+        r.fail(f'{k}.box', 'belongs to velocity (a bouncing motion), not to waypoints')
+    if 'speed' not in m:
+        r.fail(f'{k}.speed', 'missing required key (m/s along the waypoints)')
+    block.speed = r.number(m['speed'], f'{k}.speed', non_negative=True)
+    loop = m.get('loop', True)
+    if not isinstance(loop, bool):
+        r.fail(f'{k}.loop', f'expected true or false, got {loop!r}')
+    block.loop = loop
+    wps = m['waypoints']
+    if not isinstance(wps, list) or not wps:
+        r.fail(f'{k}.waypoints', 'expected a non-empty list of [x, y, z]')
+    route = np.array([r.vector(w, f'{k}.waypoints[{j}]', sizes=(2, 3) if planar else (3,))
+                      .tolist() + ([0.0] if planar else [])
+                      for j, w in enumerate(wps)], dtype=float)[:, :3]
+    if planar:
+        route[:, 2] = 0.0
+    block.route = route
+    return block
+
+
+def _default_bounds(start, goal, sph, cyl, pts, water,
+                    waypoints: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Bounding box of everything in the world, padded by 2 m horizontally."""
-    stack = [start[None], goal[None]]
+    stack = [start[None], goal[None], waypoints]
     if len(sph):
         stack += [sph[:, :3] - sph[:, 3:4], sph[:, :3] + sph[:, 3:4]]
     if len(cyl):

@@ -218,4 +218,6 @@ class Monitor(Node):
             else math.inf, medium_switches=s['medium_switches'],
             final_goal_distance_m=s['final_goal_distance_m'], virtual_goals=0,
             positions=pos, commands=np.zeros((len(pos), 3)), media=self.media,
-            true_media=true_media, obstacle_distances=self.world.obstacle_distances(pos))
+            true_media=true_media,
+            obstacle_distances=self.world.obstacle_distances(
+                pos, np.array(self._stamps) if len(self._stamps) == len(pos) else None))

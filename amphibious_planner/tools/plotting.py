@@ -20,8 +20,13 @@ import matplotlib.pyplot as plt  # noqa: E402,I100,I202 - after selecting the ba
 MEDIUM_COLOURS = {'land': '#a0522d', 'water': '#1f77b4', 'unknown': '#7f7f7f'}
 
 
-def draw_world_top(ax, world: World) -> None:
-    """Water polygon, obstacles (their horizontal footprint) and start/goal, top view."""
+def draw_world_top(ax, world: World, t_end: Optional[float] = None) -> None:
+    """
+    Water polygon, obstacles (their horizontal footprint) and start/goal, top view.
+
+    Moving obstacles are drawn where they start; with ``t_end`` their track up to then
+    (dotted) and where they are at ``t_end`` (a dashed outline).
+    """
     if world.water is not None:
         ax.add_patch(Polygon(world.water.polygon, closed=True, facecolor='#cfe8ff',
                              edgecolor='#6baed6', lw=1.0, zorder=0, label='water'))
@@ -36,10 +41,32 @@ def draw_world_top(ax, world: World) -> None:
                     color='w', zorder=3)
     if len(world.points):
         ax.plot(world.points[:, 0], world.points[:, 1], 'k.', ms=3, zorder=2)
+    if t_end is not None and world.moving:
+        _draw_tracks(ax, world, t_end)
     ax.plot(*world.start[:2], marker='o', color='g', ms=8, zorder=5, label='start')
     ax.plot(*world.goal[:2], marker='*', color='r', ms=13, zorder=5, label='goal')
     ax.add_patch(Circle(world.goal[:2], world.goal_tolerance, fill=False, ec='r', lw=0.8,
                         zorder=5))
+
+
+def _draw_tracks(ax, world: World, t_end: float) -> None:
+    """Draw the moving obstacles' tracks over [0, t_end] and their outlines at ``t_end``."""
+    later = world.at(t_end)
+    t = np.linspace(0.0, t_end, 400)
+    ns, nc = len(world.spheres), len(world.cylinders)
+    for i, m in enumerate(world.motions):
+        if m is None:
+            continue
+        track = m.position(t)
+        ax.plot(track[:, 0], track[:, 1], ':', color='#555555', lw=1.0, zorder=1)
+        if i < ns + nc:
+            c, r = (later.spheres[i, :2], later.spheres[i, 3]) if i < ns else \
+                (later.cylinders[i - ns, :2], later.cylinders[i - ns, 2])
+            ax.add_patch(Circle(c, r, fill=False, ec='#333333', ls='--', lw=0.9, zorder=2))
+        else:
+            pts = later.points[world.point_groups == i - ns - nc]
+            ax.plot(pts[:, 0], pts[:, 1], '.', color='#999999', ms=3, zorder=2)
+    ax.plot([], [], ':', color='#555555', label='moving obstacle (track)')
 
 
 def coloured_path(ax, xy: np.ndarray, media: Sequence[str], lw: float = 2.0) -> None:
@@ -58,7 +85,7 @@ def plot_run(world: World, result, out: str, title: Optional[str] = None) -> Non
     ncols = 2 if planar else 3
     fig, axes = plt.subplots(1, ncols, figsize=(5.2 * ncols, 4.8))
     ax = axes[0]
-    draw_world_top(ax, world)
+    draw_world_top(ax, world, result.sim_time_s)
     pos = result.positions
     coloured_path(ax, pos[:, :2], result.true_media)
     for vg in result.virtual_goal_points:
