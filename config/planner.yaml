@@ -89,6 +89,12 @@
       cost_weight: 2.0
       # The wavefront plans over obstacles seen within this time (0: only the current cloud); with dwa.remember_obstacles the window checks them too, s. [0 .. 3600]
       memory_s: 60.0
+      # Forget remembered obstacle points that a newer scan or sonar ping sees through (a beam that passes them and returns from beyond, or not at all, as costmaps clear by ray tracing), so the track of a moving obstacle does not stay a wall; what no beam passes is kept for guide.memory_s.  Raw sensor data only (clouds with a sensor_transforms or tf2 mount).
+      clear_free_space: true
+      # With guide.clear_free_space, a scan's beams without a return (+inf) clear too, up to the scan's range_max (costmaps' inf_is_valid).  Off by default: a lidar gets no return from water (the fish at the shore: its beams end in the surface over a rock its sonar saw), glass or a dark surface.
+      clear_with_no_return: false
+      # A beam sees a remembered point through only when it ends this much farther than the point (noise, the memory cell), m. [0 .. 2]
+      clearing_margin: 0.15
       # Cells along the previous path cost this fraction less, so that near-equal routes around an obstacle do not flip from cycle to cycle. [0 .. 0.9]
       hysteresis: 0.25
       # The wavefront is recomputed this often (0: every cycle); in between the robot follows the stored path.  A new target or straying from the path replans at once, s. [0 .. 10]

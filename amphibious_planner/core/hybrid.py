@@ -37,6 +37,7 @@ from .config import PlannerConfig
 from .drift import DriftEstimator
 from .dynamic_window import plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
+from .free_space import seen_through
 from .goal_monitor import GoalMonitor
 from .guide_follower import GuideFollower
 from .improved_field import improved_forces, VirtualGoalManager
@@ -131,6 +132,7 @@ class HybridPlanner:
         self._last_q: Optional[np.ndarray] = None
         self._last_to_go: Optional[float] = None
         self.memory = ObstacleMemory()
+        self.cleared_cells = 0          # remembered cells a beam saw through (free_space)
         self.floor = FloorMap()
         self.guide = GuideFollower(self.memory, self.floor)
         self.views = ObstacleViews(self.memory, self.floor)
@@ -218,6 +220,37 @@ class HybridPlanner:
                 rest = np.compress(~self.floor.lies_on(rest, sensor, span, tp), rest, axis=0)
             return rest
         return pts
+
+    def clear_seen_through(self, returns: np.ndarray, sensor: np.ndarray,
+                           position: np.ndarray, medium: str,
+                           free: Optional[np.ndarray] = None) -> int:
+        """
+        Forget the remembered points that the beams of one scan or ping saw through.
+
+        :mod:`free_space`, with ``guide.clear_free_space``.  Every beam runs from
+        ``sensor`` to its end in ``odom``: ``returns`` (the raw returns, terrain included)
+        and, with ``guide.clear_with_no_return`` and on land, ``free``: the range limit of
+        a scan's beams with no return (under water a lidar's silence is no free space: it
+        is blind there).
+        :param position: the robot's, odom.
+        :return: how many remembered cells went (also added to ``cleared_cells``).
+        """
+        cfg = self.config
+        g = cfg.guide
+        planar = medium == 'land'
+        mem = self.memory
+        if not g.clear_free_space or medium not in ('land', 'water') or not len(mem) or \
+                mem.points.shape[1] != (2 if planar else 3):
+            return 0
+        ends = np.asarray(returns, dtype=float).reshape(-1, 3)
+        if planar and g.clear_with_no_return and free is not None and len(free):
+            ends = np.concatenate([ends, np.asarray(free, dtype=float).reshape(-1, 3)])
+        gone = seen_through(mem.points, sensor, ends, cfg.voxel_size, g.clearing_margin,
+                            cfg.land_height_band if planar else None,
+                            float(position[2]) if planar else None)
+        n = mem.forget(gone)
+        self.cleared_cells += n
+        return n
 
     def prepare_obstacles(self, cloud: np.ndarray, position: np.ndarray, medium: str,
                           limits: DynamicLimits) -> bool:

@@ -62,6 +62,9 @@ class GuideParams:
     resolution: float
     cost_weight: float
     memory_s: float
+    clear_free_space: bool
+    clear_with_no_return: bool
+    clearing_margin: float
     hysteresis: float
     replan_period: float
     water_slice: float
@@ -189,6 +192,16 @@ class ObstacleMemory:
         self.keys, self.stamps, self.points = keys[keep], stamps[keep], pts[keep]
         self.version += 1
         return self.points
+
+    def forget(self, gone: np.ndarray) -> int:
+        """Drop the cells marked in ``gone`` ((len,) bool); return how many went."""
+        count = int(np.count_nonzero(gone))
+        if count:
+            keep = ~gone
+            self.keys, self.stamps, self.points = \
+                self.keys[keep], self.stamps[keep], self.points[keep]
+            self.version += 1
+        return count
 
     def _change_dimension(self, dim: int, height: Optional[float], band: float) -> None:
         """Carry the memory over to the other medium's dimension (see :meth:`update`)."""

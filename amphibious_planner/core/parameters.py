@@ -176,6 +176,20 @@ GUIDE_SPECS: Tuple[ParamSpec, ...] = (
     _f('guide.memory_s', 60.0, 0.0, 3600.0,
        'The wavefront plans over obstacles seen within this time (0: only the current '
        'cloud); with dwa.remember_obstacles the window checks them too, s.'),
+    ParamSpec('guide.clear_free_space', True,
+              'Forget remembered obstacle points that a newer scan or sonar ping sees '
+              'through (a beam that passes them and returns from beyond, or not at all, '
+              'as costmaps clear by ray tracing), so the track of a moving obstacle does '
+              'not stay a wall; what no beam passes is kept for guide.memory_s.  Raw '
+              'sensor data only (clouds with a sensor_transforms or tf2 mount).', 'bool'),
+    ParamSpec('guide.clear_with_no_return', False,
+              "With guide.clear_free_space, a scan's beams without a return (+inf) clear "
+              "too, up to the scan's range_max (costmaps' inf_is_valid).  Off by default: "
+              'a lidar gets no return from water (the fish at the shore: its beams end in '
+              'the surface over a rock its sonar saw), glass or a dark surface.', 'bool'),
+    _f('guide.clearing_margin', 0.15, 0.0, 2.0,
+       'A beam sees a remembered point through only when it ends this much farther than '
+       'the point (noise, the memory cell), m.'),
     _f('guide.hysteresis', 0.25, 0.0, 0.9,
        'Cells along the previous path cost this fraction less, so that near-equal routes '
        'around an obstacle do not flip from cycle to cycle.'),

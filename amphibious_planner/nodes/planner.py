@@ -66,6 +66,7 @@ from ..core.config import planner_config, planner_problems
 from ..core.dynamic_window import RobotState
 from ..core.dynamics import DynamicLimits
 from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
+from ..core.free_space import scan_free_ends
 from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
 from ..core.parameters import (PLANNER_NODE_SPECS, PLANNER_SPECS, resolve,
@@ -346,15 +347,22 @@ class Planner(Node):
             return
         now = self._now()
         state, rot = self._odom.value if self._odom.value is not None else (None, None)
+        # a scan's beams without a return saw free space up to its range (free_space)
+        free = scan_free_ends(msg.ranges, msg.angle_min, msg.angle_increment,
+                              msg.range_max) if kind == 'scan' else np.zeros((0, 3))
+        n = len(pts)
         try:
-            pts, origin = frames.to_odom(frame, pts, None if state is None else state.position,
-                                         rot)
+            beams, origin = frames.to_odom(frame, np.concatenate([pts, free]),
+                                           None if state is None else state.position, rot)
         except ValueError as e:
             self._reject(kind, str(e))
             return
-        if origin is not None:      # raw sensor data: take the ground or the bottom out
-            pts = self._planner.terrain_filter(pts, origin, state.position, rot, self._medium,
-                                               now, planar_scan=kind == 'scan')
+        pts = beams[:n]
+        if origin is not None:      # raw sensor data: clear what its beams saw through,
+            planner = self._planner     # take the ground or the bottom out
+            planner.clear_seen_through(pts, origin, state.position, self._medium, beams[n:])
+            pts = planner.terrain_filter(pts, origin, state.position, rot, self._medium, now,
+                                         planar_scan=kind == 'scan')
         cache.take(pts, now)
         self._inputs.due = True
         self._prepare_gc.trigger()      # (_obstacle_points does it too, once called)
@@ -669,6 +677,7 @@ class Planner(Node):
             KeyValue(key='medium', value=self._medium),
             KeyValue(key='cycle_ms', value=f'{self._cycle_ms:.2f}'),
             KeyValue(key='cycles', value=str(self.cycles)),
+            KeyValue(key='cleared_cells', value=str(self._planner.cleared_cells)),
             KeyValue(key='errors', value=str(self.errors)),
             KeyValue(key='overruns', value=str(self.overruns)),
             KeyValue(key='degraded', value=str(self.degraded).lower()),

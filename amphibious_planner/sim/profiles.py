@@ -30,6 +30,7 @@ from .plant import Truth, yaw_matrix
 from .world import World
 from ..core.dynamic_window import RobotState
 from ..core.dynamics import DynamicLimits
+from ..core.free_space import scan_free_ends
 from ..core.sensor_points import robot_state, scan_points, SensorFrames
 
 PROFILES = ('ideal', 'robot')
@@ -103,17 +104,31 @@ class RobotRig:
         return o.position.copy(), o.rotation.copy(), o.linear.copy(), o.yaw_rate
 
     def observe(self, planner, medium: str, t: float) -> np.ndarray:
-        """One lidar sweep and one sonar ping, as the planner node receives them."""
+        """
+        One lidar sweep and one sonar ping, as the planner node receives them.
+
+        Each goes through its mount and the terrain filter, and its beams clear the
+        planner's memory of what they saw through (the scan's beams without a return
+        too).
+        """
         truth = self.plant.truth()
         o = self.odometry
         spec = self.lidar.spec
-        scan = scan_points(self.lidar.scan(truth), spec.angle_min, spec.angle_increment,
-                           spec.range_min, spec.range_max)
+        ranges = self.lidar.scan(truth)
+        scan = scan_points(ranges, spec.angle_min, spec.angle_increment, spec.range_min,
+                           spec.range_max)
+        free = scan_free_ends(ranges, spec.angle_min, spec.angle_increment, spec.range_max)
         parts = []
-        for frame, pts, planar in ((self.lidar.mount.frame, scan, True),
-                                   (self.sonar.mount.frame, self.sonar.ping(truth), False)):
+        for frame, pts, free_ends, planar in (
+                (self.lidar.mount.frame, scan, free, True),
+                (self.sonar.mount.frame, self.sonar.ping(truth), np.zeros((0, 3)), False)):
+            if len(pts) or len(free_ends):
+                odom, origin = self.frames.to_odom(frame, np.concatenate([pts, free_ends]),
+                                                   o.position, o.rotation)
+                planner.clear_seen_through(odom[:len(pts)], origin, o.position, medium,
+                                           odom[len(pts):])
+                odom = odom[:len(pts)]
             if len(pts):
-                odom, origin = self.frames.to_odom(frame, pts, o.position, o.rotation)
                 parts.append(planner.terrain_filter(odom, origin, o.position, o.rotation,
                                                     medium, t, planar_scan=planar))
         return np.concatenate(parts) if parts else np.zeros((0, 3))
