@@ -120,6 +120,21 @@
       floor_min_area: 2.0
       # Floor heights are remembered this long, s. [0 .. 3600]
       floor_memory_s: 60.0
+    tracking:
+      # Follow the small objects of the clouds over cycles, estimate their velocity, and keep every rollout clear of where each moving one will be at that rollout point's time (core/tracking.py); false = a static world, as the paper.
+      enabled: true
+      # Objects wider than this are structure (walls, shores, forests), never tracked, m. [0.05 .. 20]
+      max_object_size: 1.5
+      # A tracked object moves when its estimated speed is at least this (and twice its uncertainty), m/s. [0 .. 10]
+      min_speed: 0.02
+      # Fastest object the tracker follows: an object farther than this times the time since a track was seen (plus its size) is another one, m/s. [0.01 .. 20]
+      max_speed: 0.5
+      # A track must be followed this long, its size steady, before it counts as moving, s. [0 .. 60]
+      confirm_s: 1.0
+      # A track not seen for this long is dropped, s. [0 .. 60]
+      forget_s: 1.0
+      # Each rollout's end, where the robot could stop, is kept clear of where the moving objects will be for this long after the rollout: it waits out of their way, not in it, s. [0 .. 60]
+      hold_s: 5.0
     # Control loop rate, Hz. [0.5 .. 200] (read only: set at start-up)
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

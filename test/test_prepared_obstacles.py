@@ -51,7 +51,8 @@ def test_prepared_set_decides_like_the_cycle_and_is_used(params, family, medium)
     for k in range(250):
         state = RobotState(pos.copy(), yaw, v, w, vz)
         cloud = sensor.sense(pos)
-        prepared.prepare_obstacles(cloud, last, medium, limits)     # the pose one cycle ago
+        # the pose one cycle ago, at the cloud's time
+        prepared.prepare_obstacles(cloud, last, medium, limits, 0.1 * k)
         last = pos.copy()
         a = prepared.plan(state, cloud, medium, limits, 0.1 * k)
         used += a.obstacle_points == len(prepared.views.prepared.obstacles)
@@ -73,7 +74,7 @@ def test_prepared_set_is_left_when_it_no_longer_covers_the_cycle(params, built):
 
     def state(x, z=0.0):
         return RobotState(np.array([x, 0.0, z]), 0.0, 0.0, 0.0, 0.0)
-    p.prepare_obstacles(cloud, np.zeros(3), 'land', limits)
+    p.prepare_obstacles(cloud, np.zeros(3), 'land', limits, 0.0)
     assert built(p, state(0.0), cloud, 'land', limits, 0.0)[1] == 0
     # moved, but less than the slack: still served
     assert built(p, state(0.9 * PREPARED_SLACK_M), cloud, 'land', limits, 0.1)[1] == 0
@@ -92,7 +93,13 @@ def test_prepared_set_is_left_when_it_no_longer_covers_the_cycle(params, built):
     p.set_config(replace(cfg, voxel_size=0.04))
     assert built(p, state(0.0), cloud, 'land', limits, 0.7)[1] == 1
     # an unknown medium or a non-finite pose prepares nothing
-    p.prepare_obstacles(cloud, np.zeros(3), 'unknown', limits)
+    p.prepare_obstacles(cloud, np.zeros(3), 'unknown', limits, 0.8)
     assert p.views.prepared is None
-    p.prepare_obstacles(cloud, np.array([np.nan, 0.0, 0.0]), 'land', limits)
+    p.prepare_obstacles(cloud, np.array([np.nan, 0.0, 0.0]), 'land', limits, 0.8)
     assert p.views.prepared is None
+    # with tracking, the cloud's time is needed (its tracks are updated first)
+    p.prepare_obstacles(cloud, np.zeros(3), 'land', limits)
+    assert p.views.prepared is None
+    p.set_config(replace(cfg, tracking=replace(cfg.tracking, enabled=False)))
+    p.prepare_obstacles(cloud, np.zeros(3), 'land', limits)
+    assert p.views.prepared is not None

@@ -20,6 +20,7 @@ from .obstacles import ObstacleSet
 from .parameters import (build, defaults, FILE_SPECS_BY_SECTION, load_params_file,
                          PLANNER_SPECS, resolve, spec_defaults, SPECS_BY_SECTION)
 from .terrain import TerrainParams
+from .tracking import TrackingParams
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,7 @@ class PlannerConfig:
     dwa: DwaParams = field(default_factory=DwaParams)
     guide: GuideParams = field(default_factory=GuideParams)
     terrain: TerrainParams = field(default_factory=TerrainParams)
+    tracking: TrackingParams = field(default_factory=TrackingParams)
     robot_radius: float
     goal_tolerance: float
     voxel_size: float
@@ -65,6 +67,7 @@ def planner_config(values: Mapping[str, Any]) -> PlannerConfig:
                          dwa=build(DwaParams, values, 'dwa.'),
                          guide=build(GuideParams, values, 'guide.'),
                          terrain=build(TerrainParams, values, 'terrain.'),
+                         tracking=build(TrackingParams, values, 'tracking.'),
                          robot_radius=float(values['robot_radius']),
                          goal_tolerance=float(values['goal_tolerance']),
                          voxel_size=float(values['voxel_size']),

@@ -220,6 +220,99 @@ class VelocityCritic(Critic):
         return np.clip(1.0 - np.abs(traj.commands[:, 0] - v_ref) / top, 0.0, 1.0)
 
 
+class PredictedClearanceCritic(Critic):
+    """
+    Clearance from the moving objects where each will be when the rollout gets there.
+
+    Each mover (:class:`tracking.Movers`) is a disc on land, a ball under water, of its
+    radius around c + v t; a rollout point at t = k dt is tested against every mover at
+    that same t, and the rollout's end, where the robot could stop, against where they
+    will be for ``hold_s`` more (every :data:`HOLD_STEP_S`): a rollout that ends in a
+    mover's way is no way to wait for it.
+
+    :meth:`admit` rejects a rollout that comes within ``margin`` of a mover during the
+    rollout (or, inside the margin of one already, closer than the robot is now: it may
+    back away), and one whose end does so within ``hold_s``, unless that would reject
+    every rollout clear of the static obstacles too (then the window takes the one whose
+    end stays clearest, by :meth:`score`); :meth:`score` is the smallest predicted
+    clearance along the rollout and its hold, capped at ``cap``.
+
+    :param dt: the rollouts' step, s.
+    :param radius: the robot's radius, m.
+    """
+
+    name = 'predicted_clearance'
+
+    def __init__(self, movers, radius: float, margin: float, cap: float, dt: float,
+                 hold_s: float = 0.0):
+        self.movers = movers
+        self.radius = float(radius)
+        self.margin = float(margin)
+        self.cap = float(cap)
+        self.dt = float(dt)
+        self.hold_s = float(hold_s)
+        self._cache: Optional[Tuple[int, np.ndarray, np.ndarray]] = None
+
+    def clearance(self, traj: Trajectories) -> Tuple[np.ndarray, np.ndarray]:
+        """
+        Return the clearance from the movers, m: along the rollouts, and held at their end.
+
+        :return: ((K, T) at each rollout point's time, (K,) the least at the rollout's end
+            over the ``hold_s`` after it).
+        """
+        if self._cache is not None and self._cache[0] == id(traj):
+            return self._cache[1], self._cache[2]
+        pos = traj.positions
+        dims = 2 if traj.planar else 3
+        horizon = pos.shape[1] * self.dt
+        t = self.dt * np.arange(1, pos.shape[1] + 1, dtype=float)
+        along = self._distance(pos[:, :, :dims], t, dims)                    # (K, T)
+        later = horizon + HOLD_STEP_S * np.arange(1, int(self.hold_s / HOLD_STEP_S) + 1)
+        if len(later):
+            held = self._distance(pos[:, -1:, :dims], later, dims, end=True).min(axis=1)
+        else:
+            held = np.full(len(pos), np.inf)
+        self._cache = (id(traj), along, held)
+        return along, held
+
+    def _distance(self, pts: np.ndarray, t: np.ndarray, dims: int,
+                  end: bool = False) -> np.ndarray:
+        """Clearance of (K, T', D) points (T' = 1 with ``end``) at the times ``t``."""
+        m = self.movers
+        centres = m.centres[None, :, :dims] + t[:, None, None] * m.velocities[None, :, :dims]
+        gap = pts[:, :, None, :] - centres[None, :, :, :] if not end else \
+            pts[:, 0][:, None, None, :] - centres[None, :, :, :]              # (K, T, N, D)
+        d = np.sqrt(np.einsum('ktnd,ktnd->ktn', gap, gap)) - m.radii - self.radius
+        return d.min(axis=2)
+
+    def now(self, traj: Trajectories) -> float:
+        """Return the robot's clearance from the movers at the start, m."""
+        m = self.movers
+        dims = 2 if traj.planar else 3
+        d = np.linalg.norm(m.centres[:, :dims] - traj.start.position[None, :dims], axis=1)
+        return float((d - m.radii - self.radius).min())
+
+    def admit(self, traj: Trajectories) -> Optional[np.ndarray]:
+        if not len(self.movers):
+            return None
+        along, held = self.clearance(traj)
+        floor = min(self.margin, self.now(traj) - ESCAPE_STEP)
+        during = (along >= floor).all(axis=1)
+        waits = during & (held >= self.margin)
+        static = traj.clearance.min(axis=1) >= self.margin
+        return waits if (waits & static).any() else during
+
+    def score(self, traj, admissible, terms):
+        if not len(self.movers):
+            return np.full(len(traj.commands), self.cap)
+        along, held = self.clearance(traj)
+        return np.clip(np.minimum(along.min(axis=1), held), 0.0, self.cap)
+
+
+#: Step of the hold after a rollout's end that :class:`PredictedClearanceCritic` tests, s.
+HOLD_STEP_S = 0.25
+
+
 def reference_speed(state, target: np.ndarray, limits: DynamicLimits,
                     planar: bool) -> float:
     """

@@ -34,6 +34,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from .config import PlannerConfig
+from .critics import PredictedClearanceCritic
 from .drift import DriftEstimator
 from .dynamic_window import plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
@@ -46,6 +47,7 @@ from .obstacle_views import ObstacleViews
 from .obstacles import ObstacleSet
 from .potentials import FieldForces
 from .terrain import floor_points, FloorMap, ground_level, ground_mask
+from .tracking import Movers, NO_MOVERS, ObjectTracker
 
 # Status words (also published on planner/status).
 NO_GOAL = 'no_goal'
@@ -76,6 +78,7 @@ class PlanResult:
     goal_distance: float = float('nan')
     escapes: int = 0
     guide_path: Optional[GuidePath] = None
+    movers: Movers = NO_MOVERS          # the moving objects the window kept clear of
 
 
 @dataclass
@@ -137,6 +140,7 @@ class HybridPlanner:
         self.guide = GuideFollower(self.memory, self.floor)
         self.views = ObstacleViews(self.memory, self.floor)
         self.drift = DriftEstimator(config.dwa.drift_time_constant, config.dwa.drift_max_speed)
+        self.tracker = ObjectTracker(config.tracking)
 
     @property
     def goal(self) -> Optional[np.ndarray]:
@@ -165,6 +169,8 @@ class HybridPlanner:
                 (self.drift.time_constant, self.drift.max_speed):
             self.drift = DriftEstimator(config.dwa.drift_time_constant,
                                         config.dwa.drift_max_speed)
+        if config.tracking != self.tracker.params:
+            self.tracker = ObjectTracker(config.tracking)
 
     def reset_clock(self) -> None:
         """Forget time-based history (the clock jumped back)."""
@@ -172,6 +178,7 @@ class HybridPlanner:
         self.memory.clear()
         self.floor.clear()
         self.drift.reset()
+        self.tracker.reset()
         self.monitor.reset_clock()
         self.clock = PlanningClock()
         self.guide.forget()
@@ -253,16 +260,28 @@ class HybridPlanner:
         return n
 
     def prepare_obstacles(self, cloud: np.ndarray, position: np.ndarray, medium: str,
-                          limits: DynamicLimits) -> bool:
+                          limits: DynamicLimits, t: Optional[float] = None) -> bool:
         """
-        Build the obstacle set of the coming cycles now, when ``cloud`` arrives.
+        Build the obstacle set of the coming cycles now, when ``cloud`` arrives (at ``t``).
 
         :meth:`plan` uses it when it is given this same array (``is``) and it still covers
-        the crop radius around the robot (:meth:`ObstacleViews.for_cycle`).
+        the crop radius around the robot (:meth:`ObstacleViews.for_cycle`).  With
+        ``tracking.enabled`` the tracks are updated with the cloud first (its time ``t``
+        is needed: without it nothing is built) and the set holds what stands still.
 
         :return: whether a set was built (not for an unknown medium or a non-finite pose).
         """
+        if self.config.tracking.enabled and medium in ('land', 'water'):
+            if t is None or not np.isfinite(np.asarray(position, float)).all():
+                return False
+            cloud, _ = self._split_moving(cloud, position, medium == 'land', t)
         return self.views.prepare(self.config, cloud, position, medium, limits)
+
+    def _split_moving(self, cloud, position: np.ndarray, planar: bool, t: float):
+        """Return (the cloud without its moving objects, the movers) (:mod:`tracking`)."""
+        cfg = self.config
+        return self.tracker.split(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
+                                  planar, float(position[2]), t)
 
     def finish_cycle(self) -> None:
         """
@@ -317,6 +336,10 @@ class HybridPlanner:
             self._travelled += float(np.linalg.norm(q - self._last_q))
         self._last_q = q.copy()
         planar = medium == 'land'
+        movers = NO_MOVERS
+        if cfg.tracking.enabled:
+            cloud, movers = self._split_moving(cloud, q, planar, t)
+            movers = movers.at(t)
         obstacles = self.views.for_cycle(cfg, cloud, q, planar, limits)
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()
@@ -334,14 +357,14 @@ class HybridPlanner:
                                   forces=aim.forces, obstacle_points=len(obstacles),
                                   obstacle_count=obstacles.obstacle_count,
                                   goal_distance=goal_dist, escapes=self.vgm.escapes)
-        window = self._window(state, limits, obstacles, aim, planar, drift, t)
+        window = self._window(state, limits, obstacles, aim, planar, drift, t, movers)
         return PlanResult(clamp_command(window.command, limits, planar),
                           BRAKING if window.index < 0 else aim.status, medium,
                           target=aim.target, heading_target=aim.heading_target,
                           virtual_goal=aim.virtual, forces=aim.forces, window=window,
                           obstacle_points=len(obstacles),
                           obstacle_count=obstacles.obstacle_count, goal_distance=goal_dist,
-                          escapes=self.vgm.escapes, guide_path=aim.path)
+                          escapes=self.vgm.escapes, guide_path=aim.path, movers=movers)
 
     def _through_water(self, state: RobotState, medium: str, t: float):
         """Return (the state the window works in, the estimated current or None)."""
@@ -385,10 +408,22 @@ class HybridPlanner:
                    virtual, forces, path)
 
     def _window(self, state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
-                aim: Aim, planar: bool, drift: Optional[np.ndarray],
-                t: float) -> WindowResult:
-        """Run the dynamic window toward the aim's heading target (step 6)."""
+                aim: Aim, planar: bool, drift: Optional[np.ndarray], t: float,
+                movers: Movers = NO_MOVERS) -> WindowResult:
+        """
+        Run the dynamic window toward the aim's heading target (step 6).
+
+        Moving objects are kept clear of where they will be (``PredictedClearanceCritic``,
+        weighted as the static clearance).
+        """
         cfg = self.config
+        extra = ()
+        if len(movers):
+            d = cfg.dwa
+            extra = ((d.distance_weight,
+                      PredictedClearanceCritic(movers, cfg.robot_radius, d.safety_margin,
+                                               d.clearance_cap, d.rollout_dt,
+                                               cfg.tracking.hold_s)),)
         # A rollout that passes through the target itself needs no bearing score.
         if aim.heading_target is not aim.target:
             arrive = 0.0
@@ -402,7 +437,7 @@ class HybridPlanner:
                            cfg.control_period, cfg.robot_radius, planar,
                            arrive_radius=arrive, floor=floor,
                            floor_offset=cfg.terrain.base_height, drift=drift,
-                           last_command=self._setpoint(t))
+                           last_command=self._setpoint(t), extra_critics=extra)
 
     def _setpoint(self, t: float) -> Optional[np.ndarray]:
         """

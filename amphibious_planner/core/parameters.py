@@ -232,6 +232,31 @@ TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
        'Floor heights are remembered this long, s.'),
 )
 
+TRACKING_SPECS: Tuple[ParamSpec, ...] = (
+    ParamSpec('tracking.enabled', True,
+              'Follow the small objects of the clouds over cycles, estimate their '
+              'velocity, and keep every rollout clear of where each moving one will be at '
+              "that rollout point's time (core/tracking.py); false = a static world, as "
+              'the paper.', 'bool'),
+    _f('tracking.max_object_size', 1.5, 0.05, 20.0,
+       'Objects wider than this are structure (walls, shores, forests), never tracked, m.'),
+    _f('tracking.min_speed', 0.02, 0.0, 10.0,
+       'A tracked object moves when its estimated speed is at least this (and twice its '
+       'uncertainty), m/s.'),
+    _f('tracking.max_speed', 0.5, 0.01, 20.0,
+       'Fastest object the tracker follows: an object farther than this times the time '
+       'since a track was seen (plus its size) is another one, m/s.'),
+    _f('tracking.confirm_s', 1.0, 0.0, 60.0,
+       'A track must be followed this long, its size steady, before it counts as '
+       'moving, s.'),
+    _f('tracking.forget_s', 1.0, 0.0, 60.0,
+       'A track not seen for this long is dropped, s.'),
+    _f('tracking.hold_s', 5.0, 0.0, 60.0,
+       "Each rollout's end, where the robot could stop, is kept clear of where the moving "
+       'objects will be for this long after the rollout: it waits out of their way, not '
+       'in it, s.'),
+)
+
 #: Parameters only the offline tools use (``simulate``, ``paper``, ``bench``): the point-robot
 #: APF methods and the benchmark's exact-clearance window.  A planner parameter file may set
 #: them for the tools; the planner node does not declare them.
@@ -250,7 +275,8 @@ OFFLINE_SPECS: Tuple[ParamSpec, ...] = (
               'bool'),
 )
 
-PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + TERRAIN_SPECS + (
+PLANNER_SPECS: Tuple[ParamSpec, ...] = APF_SPECS + DWA_SPECS + GUIDE_SPECS + TERRAIN_SPECS + \
+    TRACKING_SPECS + (
     _f('control_rate', 10.0, 0.5, 200.0, 'Control loop rate, Hz.', read_only=True),
     _f('robot_radius', 0.3, 0.01, 5.0, 'Robot radius for clearance, m.'),
     _f('goal_tolerance', 0.2, 0.01, 10.0, 'Goal reached within this distance, m.'),

@@ -389,7 +389,8 @@ class Planner(Node):
             return
         try:
             self._inputs.built(points, self._planner.prepare_obstacles(
-                points, self._odom.value[0].position, self._medium, self._limits))
+                points, self._odom.value[0].position, self._medium, self._limits,
+                self._now()))
         except Exception as e:  # noqa: B902 - the cycle builds its own set instead
             self.errors += 1
             self._inputs.built(points, False)

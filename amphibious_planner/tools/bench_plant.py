@@ -109,7 +109,7 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
             pts, origin = rig.frames.to_odom(frame, raw, o.position, o.rotation)
             pts = planner.terrain_filter(pts, origin, o.position, o.rotation, medium, t,
                                          planar_scan=sensor == 'lidar')
-            planner.prepare_obstacles(pts, o.position, medium, limits[medium])
+            planner.prepare_obstacles(pts, o.position, medium, limits[medium], t)
             t1 = time.perf_counter()
             res = planner.plan(rig.state(), pts, medium, limits[medium], t)
             planner.finish_cycle()

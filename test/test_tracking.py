@@ -1,0 +1,96 @@
+"""Moving obstacles: tracks, their velocities, and a robot that yields to what crosses its way."""
+
+from amphibious_planner.core.config import planner_config
+from amphibious_planner.core.tracking import ObjectTracker
+from amphibious_planner.sim.loop import simulate, SimulationSettings
+from amphibious_planner.sim.perception import sample_cylinder, SimulatedSensor
+from amphibious_planner.sim.world import parse_world
+import numpy as np
+import pytest
+
+CROSSING = """
+name: crossing
+start: {position: [0.0, 0.0, 0.0], yaw: 0.0}
+goal:  {position: [8.0, 0.0, 0.0]}
+robot: {radius: 0.3}
+bounds: {min: [-2, -4, -1], max: [10, 4, 1]}
+obstacles:
+  - {type: cylinder, center: [4, -3], radius: 0.3, motion: {velocity: [0, 0.08]}}
+"""
+
+
+def tracker(params):
+    return ObjectTracker(planner_config(params['planner']).tracking)
+
+
+def ring(centre_xy, radius=0.15):
+    return sample_cylinder(np.asarray(centre_xy, float), radius, 0.0, 0.0, 0.05)
+
+
+def test_a_moving_objects_velocity_is_within_2_cm_per_s_after_2_s(params):
+    tr = tracker(params)
+    v = np.array([0.06, -0.05])
+    for k in range(21):                                 # 2 s at 10 Hz
+        t = 0.1 * k
+        _, movers = tr.split(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0, t)
+    assert len(movers) == 1
+    assert np.linalg.norm(movers.velocities[0, :2] - v) <= 0.02
+    np.testing.assert_allclose(movers.centres[0, :2], [1.0 + 0.06 * 2.0, 1.0 - 0.05 * 2.0],
+                               atol=0.03)
+
+
+def test_two_objects_passing_each_other_keep_their_tracks(params):
+    tr = tracker(params)
+    seen = []
+    for k in range(60):
+        t = 0.1 * k
+        a = np.array([-0.3 + 0.1 * t, -0.3])               # +x at 0.1 m/s
+        b = np.array([0.3 - 0.1 * t, 0.3])                 # -x, passing it 0.3 m apart
+        _, movers = tr.split(np.vstack([ring(a), ring(b)]), 0.05, 0.15, True, 0.0, t)
+        seen.append({round(float(tk.position[1]), 1): (tk.ident, float(tk.velocity[0]))
+                     for tk in tr.tracks})
+    assert len(tr.tracks) == 2
+    ids = {y: ident for y, (ident, _) in seen[-1].items()}
+    # the track below (y = -0.3) went +x all along, the one above -x; neither swapped
+    for frame in seen[15:]:
+        assert {y: ident for y, (ident, _) in frame.items()} == ids
+        assert frame[-0.3][1] > 0.05 and frame[0.3][1] < -0.05
+
+
+def test_a_static_object_coming_into_view_never_moves(params):
+    # the ideal sensor's 3 m range: as the robot drives at it, more of a wide post enters
+    # the range and the centroid of what is seen runs away from the robot
+    world = parse_world(CROSSING.replace('motion: {velocity: [0, 0.08]}', '').replace(
+        'center: [4, -3], radius: 0.3', 'center: [4, 0.2], radius: 0.6'), source='post.yaml')
+    sensor = SimulatedSensor(world, 3.0, 0.05)
+    tr = tracker(params)
+    fastest = 0.0
+    for k in range(250):
+        t = 0.1 * k
+        q = np.array([0.013 * k, 0.0, 0.0])
+        cloud = sensor.sense(q, t)
+        static, movers = tr.split(cloud, 0.05, 0.15, True, 0.0, t)
+        assert len(movers) == 0, (t, tr.tracks[0].velocity)
+        assert len(static) == len(cloud)
+        fastest = max([fastest] + [float(np.linalg.norm(tk.velocity)) for tk in tr.tracks
+                                   if t - tk.born >= 1.0])
+    # its centroid did run: the filter alone would have called it moving
+    assert fastest > 2.0 * planner_config(params['planner']).tracking.min_speed
+
+
+@pytest.mark.parametrize('profile', ['ideal', 'robot'])
+def test_the_robot_yields_to_a_cylinder_crossing_its_way(params, profile):
+    world = parse_world(CROSSING, source='crossing.yaml')
+    on = simulate(world, 'hybrid', params['planner'], params['dynamics'], params['detector'],
+                  SimulationSettings(profile=profile))
+    assert on.reached and not on.collided and on.contacts == 0, on.summary()
+    assert on.min_clearance_m > 0.0
+    # it let the cylinder pass: at its closest the cylinder was no longer ahead of it
+    d = on.obstacle_distances[:, 0]
+    k = int(np.argmin(d))
+    cylinder_y = world.motions[0].position(0.1 * k)[1]
+    assert cylinder_y > on.positions[k, 1] - 0.1           # it passed behind, or waited
+    if profile == 'ideal':
+        off = simulate(world, 'hybrid', dict(params['planner'], **{'tracking.enabled': False}),
+                       params['dynamics'], params['detector'], SimulationSettings(profile=profile))
+        assert off.collided or not off.reached, off.summary()
