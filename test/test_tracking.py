@@ -58,10 +58,13 @@ def test_two_objects_passing_each_other_keep_their_tracks(params):
 
 
 def test_a_static_object_coming_into_view_never_moves(params):
-    # the ideal sensor's 3 m range: as the robot drives at it, more of a wide post enters
-    # the range and the centroid of what is seen runs away from the robot
-    world = parse_world(CROSSING.replace('motion: {velocity: [0, 0.08]}', '').replace(
-        'center: [4, -3], radius: 0.3', 'center: [4, 0.2], radius: 0.6'), source='post.yaml')
+    # the ideal sensor's 3 m range: as the robot drives along a short wall, more of it
+    # enters the range and the mean of what is seen runs along it (a flat face: no circle
+    # to fit); its points stay where they were
+    wall = ', '.join(f'[{x:.2f}, 0.8, 0.0]' for x in np.arange(3.0, 4.21, 0.05))
+    world = parse_world(CROSSING.replace(
+        "{type: cylinder, center: [4, -3], radius: 0.3, motion: {velocity: [0, 0.08]}}",
+        f"{{type: points, points: [{wall}]}}"), source='wall.yaml')
     sensor = SimulatedSensor(world, 3.0, 0.05)
     tr = tracker(params)
     fastest = 0.0
@@ -76,6 +79,19 @@ def test_a_static_object_coming_into_view_never_moves(params):
                                    if t - tk.born >= 1.0])
     # its centroid did run: the filter alone would have called it moving
     assert fastest > 2.0 * planner_config(params['planner']).tracking.min_speed
+
+
+def test_a_post_seen_from_one_side_is_placed_at_its_centre():
+    from amphibious_planner.core.tracking import round_fit
+    a = np.radians(np.linspace(-60.0, 60.0, 40))
+    arc = np.stack([2.0 - 0.3 * np.cos(a), 1.0 + 0.3 * np.sin(a)], axis=1)   # the near side
+    centre, radius = round_fit(arc, 1.5)
+    np.testing.assert_allclose(centre, [2.0, 1.0], atol=1e-6)
+    assert radius == pytest.approx(0.3)
+    flat = np.stack([np.linspace(0.0, 1.0, 20), np.zeros(20)], axis=1)
+    centre, radius = round_fit(flat, 1.5)                           # no circle: the mean
+    np.testing.assert_allclose(centre, [0.5, 0.0])
+    assert radius == pytest.approx(0.5)
 
 
 @pytest.mark.parametrize('profile', ['ideal', 'robot'])

@@ -234,8 +234,10 @@ class PredictedClearanceCritic(Critic):
     rollout (or, inside the margin of one already, closer than the robot is now: it may
     back away), and one whose end does so within ``hold_s``, unless that would reject
     every rollout clear of the static obstacles too (then the window takes the one whose
-    end stays clearest, by :meth:`score`); :meth:`score` is the smallest predicted
-    clearance along the rollout and its hold, capped at ``cap``.
+    end stays clearest, by :meth:`score`).  When no rollout keeps clear of a mover at all
+    (one that comes at the robot), it admits the ones that stay farthest from it: a dodge,
+    not a stop in its way.  :meth:`score` is the smallest predicted clearance along the
+    rollout and its hold, capped at ``cap``.
 
     :param dt: the rollouts' step, s.
     :param radius: the robot's radius, m.
@@ -300,7 +302,15 @@ class PredictedClearanceCritic(Critic):
         during = (along >= floor).all(axis=1)
         waits = during & (held >= self.margin)
         static = traj.clearance.min(axis=1) >= self.margin
-        return waits if (waits & static).any() else during
+        if (waits & static).any():
+            return waits
+        if (during & static).any():
+            return during
+        # nothing keeps clear of it (it comes at the robot faster than the robot can get
+        # out of its way): the rollouts that stay farthest from it, not a stop in its way
+        least = along.min(axis=1)
+        best = float(least[static].max()) if static.any() else float(least.max())
+        return least >= best - DODGE_TOLERANCE
 
     def score(self, traj, admissible, terms):
         if not len(self.movers):
@@ -311,6 +321,8 @@ class PredictedClearanceCritic(Critic):
 
 #: Step of the hold after a rollout's end that :class:`PredictedClearanceCritic` tests, s.
 HOLD_STEP_S = 0.25
+#: When no rollout keeps clear of a mover, those within this of the clearest are admitted, m.
+DODGE_TOLERANCE = 0.01
 
 
 def reference_speed(state, target: np.ndarray, limits: DynamicLimits,

@@ -2,7 +2,8 @@
 Moving obstacles: objects tracked over cycles, their velocity estimated, their path predicted.
 
 Each cycle the current cloud (before the memory adds to it) is grouped into objects as
-the obstacle set groups it (voxel means, cells of ``apf.obstacle_merge_distance``); an
+the obstacle set groups it (voxel means, cells of ``apf.obstacle_merge_distance``), each
+placed by a circle or sphere fitted to what is seen of it (:func:`round_fit`); an
 object no wider than ``tracking.max_object_size`` is a candidate (a wall, a shore or a
 forest is structure).  Candidates are matched to tracks by their centroids, nearest first
 within a gate (``tracking.max_speed`` over the time since the track was seen, plus the
@@ -138,6 +139,38 @@ NO_MOVERS = Movers(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
 RECENT_CLOUDS = 3
 
 
+def round_fit(points: np.ndarray, largest: float) -> Tuple[np.ndarray, float]:
+    """
+    Return the centre and radius of an object seen from one side: (centre (D,), radius).
+
+    A lidar sees the near arc of a post or a person, a sonar the near cap of a rock or a
+    swimmer: the mean of those points lies well in front of the centre (two thirds of the
+    radius for a half circle), and moves round the object as the robot does.  A circle
+    (on land) or a sphere fitted to the points (least squares, Kasa's algebraic fit) gives
+    the centre behind the surface; where the points do not bend enough for a fit (a flat
+    face, a few points, or a radius above ``largest`` / 2 or below their own spread) the
+    centre is their mean and the radius their largest distance from it.
+    """
+    centre = points.mean(axis=0)
+    spread = float(np.sqrt(((points - centre) ** 2).sum(axis=1)).max())
+    if len(points) < 2 * points.shape[1] + 1:
+        return centre, spread
+    rel = points - centre
+    a = np.hstack([2.0 * rel, np.ones((len(rel), 1))])
+    b = (rel * rel).sum(axis=1)
+    sol, _, rank, _ = np.linalg.lstsq(a, b, rcond=None)
+    if rank < a.shape[1]:
+        return centre, spread
+    c = sol[:-1]
+    r2 = float(sol[-1] + c @ c)
+    if r2 <= 0.0:
+        return centre, spread
+    radius = math.sqrt(r2)
+    if radius > 0.5 * largest or radius < 0.5 * spread:
+        return centre, spread
+    return centre + c, radius
+
+
 class ObjectTracker:
     """Tracks the small objects of the clouds (see the module docstring)."""
 
@@ -166,8 +199,9 @@ class ObjectTracker:
                 return static, movers
         pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
         dims = 2 if planar else 3
-        if self.tracks and t < max(tr.seen for tr in self.tracks):
-            self.reset()
+        if self.tracks and (t < max(tr.seen for tr in self.tracks) or
+                            len(self.tracks[0].position) != dims):
+            self.reset()            # the clock went back, or the medium changed
         objects, members = self._objects(pts, voxel, merge, dims, height)
         matched = self._associate(objects, t, dims)
         movers, moving_rows = self._movers(objects, members, matched, dims, height, t)
@@ -192,8 +226,8 @@ class ObjectTracker:
         cuts = np.flatnonzero(np.diff(labels[order])) + 1
         for rows in np.split(order, cuts):
             means = voxel_reduce(sub[rows], voxel)[:, :dims]
-            centre = means.mean(axis=0)
-            radius = float(np.sqrt(((means - centre) ** 2).sum(axis=1)).max()) + 0.5 * voxel
+            centre, radius = round_fit(means, self.params.max_object_size)
+            radius += 0.5 * voxel
             if 2.0 * radius <= self.params.max_object_size:
                 objects.append((centre, radius, means))
                 members.append(finite[rows])

@@ -21,7 +21,11 @@ from .common import UsageError
 from ..sim.world import Water, World, world_from_document, WorldError
 
 FAMILIES = ('goal_beside_obstacle', 'obstacle_on_line', 'symmetric_pair', 'u_trap',
-            'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing')
+            'narrow_gap', 'cluttered_forest', 'underwater_forest', 'shore_crossing', 'moving')
+#: What the ``moving`` family's seeds make, in turn (seed modulo 3).
+MOVING_KINDS = ('land', 'water', 'shore')
+#: Speeds of the moving obstacles, m/s (the fish: 0.13 on land, 0.23 under water).
+LAND_MOVER_SPEED, WATER_MOVER_SPEED = (0.03, 0.10), (0.05, 0.20)
 ROBOT_RADIUS = 0.3
 WATER = [[6.0, -30.0], [60.0, -30.0], [60.0, 30.0], [6.0, 30.0]]
 #: The slope and depth of the bottom off the shore of WATER.
@@ -34,7 +38,72 @@ def _wall(a, b, z=0.0, step=0.05) -> List[List[float]]:
     return [[float(x), float(y), z] for x, y in np.linspace(a, b, n)]
 
 
+def _moving_doc(seed: int, rng: np.random.Generator) -> Dict:
+    """
+    Return the document of a ``moving`` world: 3-8 obstacles crossing the way, a few still.
+
+    By seed: a BARN-like field on land (cylinders at 0.03-0.10 m/s), open water (spheres at
+    0.05-0.20 m/s, a little vertical motion) or a shore crossing with swimmers (spheres
+    in the water).  Each bounces inside a box between the start and the goal (none starts
+    nearer than 1.5 m to either), heading across the start-goal line within 45 deg: none
+    runs at the robot's start.
+    """
+    kind = MOVING_KINDS[seed % len(MOVING_KINDS)]
+    length = float(rng.uniform(8.0, 11.0))
+    wet = kind != 'land'
+    z_start = -float(rng.uniform(1.0, 2.0)) if kind == 'water' else 0.0
+    z_goal = -float(rng.uniform(0.8, 2.0)) if wet else 0.0
+    if kind == 'shore':
+        # the water (WATER) begins at x = 6; its bottom is 2.5 m deep from x = 11
+        length = float(rng.uniform(13.5, 15.0))
+    x_lo = 11.0 if kind == 'shore' else 1.5
+    box_min = [x_lo, -3.0, -2.4]
+    box_max = [length - 1.5, 3.0, -0.4]
+    obstacles: List[Dict] = []
+    speeds = WATER_MOVER_SPEED if wet else LAND_MOVER_SPEED
+    for _ in range(int(rng.integers(2, 5))):               # static ones, off the line
+        p = [float(rng.uniform(x_lo, length - 1.5)),
+             float(rng.choice([-1, 1]) * rng.uniform(1.2, 2.5))]
+        if wet:
+            obstacles.append({'type': 'sphere', 'radius': float(rng.uniform(0.2, 0.4)),
+                              'center': p + [float(rng.uniform(-2.2, -0.6))]})
+        else:
+            obstacles.append({'type': 'cylinder', 'center': p,
+                              'radius': float(rng.uniform(0.1, 0.3))})
+    for _ in range(int(rng.integers(3, 9))):
+        r = float(rng.uniform(0.15, 0.35))
+        speed = float(rng.uniform(*speeds))
+        across = float(rng.choice([-1.0, 1.0])) * 0.5 * math.pi + float(rng.uniform(-0.8, 0.8))
+        v = [speed * math.cos(across), speed * math.sin(across)]
+        x = float(rng.uniform(box_min[0] + r, box_max[0] - r))
+        y = float(rng.uniform(-2.6, 2.6))
+        box = {'min': [box_min[0], box_min[1], box_min[2] if wet else -1.0],
+               'max': [box_max[0], box_max[1], box_max[2] if wet else 1.0]}
+        if wet:
+            z = float(rng.uniform(-2.2 + r, -0.6 - r))
+            vz = float(rng.uniform(-0.2, 0.2)) * speed
+            obstacles.append({'type': 'sphere', 'center': [x, y, z], 'radius': r,
+                              'motion': {'velocity': v + [vz], 'box': box}})
+        else:
+            obstacles.append({'type': 'cylinder', 'center': [x, y], 'radius': r,
+                              'motion': {'velocity': v, 'box': box}})
+    doc = {'name': f'moving_{kind}_{seed}',
+           'start': {'position': [0.0, 0.0, z_start], 'yaw': float(rng.uniform(-0.5, 0.5))},
+           'goal': {'position': [length, float(rng.uniform(-1.0, 1.0)), z_goal],
+                    'tolerance': 0.25},
+           'robot': {'radius': ROBOT_RADIUS}, 'obstacles': obstacles,
+           'bounds': {'min': [-2.0, -5.0, -3.5], 'max': [length + 2.0, 5.0, 1.0]}}
+    if kind == 'water':
+        doc['water'] = {'polygon': [[-5.0, -30.0], [60.0, -30.0], [60.0, 30.0], [-5.0, 30.0]],
+                        'depth': WATER_DEPTH, 'shore_slope': SHORE_SLOPE}
+    elif kind == 'shore':
+        doc['water'] = {'polygon': WATER, 'depth': WATER_DEPTH, 'shore_slope': SHORE_SLOPE}
+    return doc
+
+
 def _doc(family: str, seed: int, rng: np.random.Generator) -> Dict:
+    if family == 'moving':
+        return _moving_doc(seed, rng)
     length = float(rng.uniform(7.0, 10.0))
     heading = float(rng.uniform(-0.6, 0.6))
     u = np.array([math.cos(heading), math.sin(heading)])
