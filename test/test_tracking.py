@@ -63,8 +63,8 @@ def test_a_static_object_coming_into_view_never_moves(params):
     # to fit); its points stay where they were
     wall = ', '.join(f'[{x:.2f}, 0.8, 0.0]' for x in np.arange(3.0, 4.21, 0.05))
     world = parse_world(CROSSING.replace(
-        "{type: cylinder, center: [4, -3], radius: 0.3, motion: {velocity: [0, 0.08]}}",
-        f"{{type: points, points: [{wall}]}}"), source='wall.yaml')
+        '{type: cylinder, center: [4, -3], radius: 0.3, motion: {velocity: [0, 0.08]}}',
+        f'{{type: points, points: [{wall}]}}'), source='wall.yaml')
     sensor = SimulatedSensor(world, 3.0, 0.05)
     tr = tracker(params)
     fastest = 0.0
