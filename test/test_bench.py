@@ -104,6 +104,22 @@ def test_bench_quality_json_shape_and_files(tmp_path):
     assert len(bad.stderr.strip().splitlines()) == 1
 
 
+def test_bench_quality_runs_the_moving_family_with_and_without_prediction(tmp_path):
+    out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'quality',
+                          '--json', '--out', str(tmp_path), '--families', 'moving',
+                          '--per-family', '1', '--barn', '0', '--profile', 'ideal',
+                          '--methods', 'hybrid', '--quick'],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert doc['runs'] == 2
+    assert {(s['family'], s['method']) for s in doc['summary']} == {
+        ('moving', 'hybrid'), ('moving', 'hybrid_static')}
+    moving = doc['figures']['ideal']['moving']
+    assert set(moving) == {'hybrid', 'hybrid_static'}
+    assert all(0.0 <= moving[m]['success_rate'] <= 1.0 for m in moving)
+
+
 def test_bench_plant_quick_json_shape_and_files(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'amphibious_planner.tools.bench', 'plant',
                           '--quick', '--json', '--out', str(tmp_path)],

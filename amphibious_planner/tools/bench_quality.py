@@ -4,7 +4,10 @@
 Every world (seeded families of :mod:`bench_worlds`, and BARN) is run with each method of
 ``simulate`` under the same step budget, in the ``robot`` profile (``dwa`` and ``hybrid``:
 the point-robot methods have no plant) and/or the ``ideal`` one (all four); the path ratio
-divides the path length by the grid shortest path of :mod:`shortest_path`.  In the robot
+divides the path length by the grid shortest path of :mod:`shortest_path` (among moving
+obstacles, of the world as it starts).  The ``moving`` family runs again as
+``hybrid_static``: prediction and free-space clearing off, side by side; the
+``all_families`` rows are the static families.  In the robot
 profile a run succeeds when the planner reports the goal and the true position is within
 the world's tolerance, with no contact.  Runs go to a process pool (one per core).
 """
@@ -23,6 +26,12 @@ from .common import progress, shipped_section, UsageError, write_csv
 from .shortest_path import shortest_path_length
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 
+#: The ``moving`` family's worlds are run again as this method: the hybrid planner with
+#: motion prediction and free-space clearing off (a static world, as the paper has it).
+STATIC_VARIANT = 'hybrid_static'
+STATIC_OVERRIDES = {'tracking.enabled': False, 'guide.clear_free_space': False}
+#: Every method a run may have, in the order the plots list them.
+RUN_METHODS = METHODS + (STATIC_VARIANT,)
 #: A run that has not come 5 cm closer to the goal for this long (simulated) ends 'stuck'.
 STUCK_S = 120.0
 #: BARN's 100 s limit is for a 2 m/s Jackal; the fish crawls at 0.13 m/s on land.
@@ -88,14 +97,17 @@ def _run_world(job: Tuple) -> List[Dict]:
     shortest = shortest_path_length(world)
     out = []
     for profile in profiles:
-        for method in methods_of(profile, methods):
-            res = simulate(world, method, planner, dynamics, detector,
+        runs = [(m, m, planner) for m in methods_of(profile, methods)]
+        if family == 'moving':          # the same worlds without prediction and clearing
+            runs.append((STATIC_VARIANT, 'hybrid', dict(planner, **STATIC_OVERRIDES)))
+        for label, method, values in runs:
+            res = simulate(world, method, values, dynamics, detector,
                            SimulationSettings(max_time_s=steps * 0.1, stuck_time_s=STUCK_S,
                                               profile=profile, seed=seed))
             ok = res.reached and not res.collided
             ratio = res.path_length_m / shortest if ok and math.isfinite(shortest) and \
                 shortest > 0 else None
-            out.append(asdict(Run(suite, family, world.name, key, method, profile, bool(ok),
+            out.append(asdict(Run(suite, family, world.name, key, label, profile, bool(ok),
                                   res.collided, res.status, round(res.path_length_m, 4),
                                   round(shortest, 4),
                                   None if ratio is None else round(ratio, 4),
@@ -147,7 +159,7 @@ def summarise(runs: List[Dict]) -> List[Dict]:
     groups: Dict[Tuple[str, str, str], List[Dict]] = {}
     for r in runs:
         groups.setdefault((r['family'], r['method'], r['profile']), []).append(r)
-        if r['suite'] == 'family':
+        if r['suite'] == 'family' and r['family'] != 'moving':   # the static ones
             groups.setdefault(('all_families', r['method'], r['profile']), []).append(r)
     out = []
     for (family, method, profile), rs in sorted(groups.items()):
@@ -181,7 +193,7 @@ def plot_quality(runs: List[Dict], summary: List[Dict], out: str, gallery: int =
     files = []
     fams = sorted({s['family'] for s in summary})
     combos = sorted({(s['profile'], s['method']) for s in summary},
-                    key=lambda c: (c[0] != 'robot', METHODS.index(c[1])))
+                    key=lambda c: (c[0] != 'robot', RUN_METHODS.index(c[1])))
     fig, ax = plt.subplots(figsize=(12, 4.5))
     width = 0.8 / len(combos)
     for j, (profile, m) in enumerate(combos):
@@ -279,7 +291,8 @@ def quality_suite(args) -> Dict:
             'step_budget_s': steps * 0.1, 'current_mps': args.current}
     for profile in profiles:
         fams = [s['family'] for s in summary if s['method'] == 'hybrid' and
-                s['profile'] == profile and s['family'] not in ('all_families', 'barn')]
+                s['profile'] == profile and
+                s['family'] not in ('all_families', 'barn', 'moving')]
         figs[profile] = {
             'hybrid_success_all': pick('all_families', 'hybrid', 'success_rate', profile),
             'hybrid_collisions_all': pick('all_families', 'hybrid', 'collision_rate',
@@ -293,6 +306,12 @@ def quality_suite(args) -> Dict:
             'hybrid_contacts': sum(s['contacts'] for s in summary if s['method'] == 'hybrid'
                                    and s['profile'] == profile
                                    and s['family'] != 'all_families')}
+        if 'moving' in families:
+            figs[profile]['moving'] = {
+                m: {k: pick('moving', m, k, profile)
+                    for k in ('success_rate', 'collision_rate', 'contacts',
+                              'time_to_goal_median_s')}
+                for m in ('hybrid', STATIC_VARIANT)}
         if profile == 'ideal':
             figs[profile]['traditional_apf_success_u_trap'] = pick(
                 'u_trap', 'traditional_apf', 'success_rate', profile)
