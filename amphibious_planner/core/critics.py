@@ -281,11 +281,17 @@ class PredictedClearanceCritic(Critic):
                   end: bool = False) -> np.ndarray:
         """Clearance of (K, T', D) points (T' = 1 with ``end``) at the times ``t``."""
         m = self.movers
-        centres = m.centres[None, :, :dims] + t[:, None, None] * m.velocities[None, :, :dims]
-        gap = pts[:, :, None, :] - centres[None, :, :, :] if not end else \
-            pts[:, 0][:, None, None, :] - centres[None, :, :, :]              # (K, T, N, D)
-        d = np.sqrt(np.einsum('ktnd,ktnd->ktn', gap, gap)) - m.radii - self.radius
-        return d.min(axis=2)
+        cols = [pts[:, :, k] if not end else pts[:, :1, k] for k in range(dims)]  # (K, T')
+        out = None
+        for c, v, r in zip(m.centres, m.velocities, m.radii):
+            sq = None
+            for k in range(dims):       # per coordinate: no (K, T, D) temporaries
+                g = cols[k] - (c[k] + t * v[k])[None, :]
+                sq = g * g if sq is None else sq + g * g
+            d = np.sqrt(sq, out=sq)
+            d -= r + self.radius
+            out = d if out is None else np.minimum(out, d, out=out)
+        return out
 
     def now(self, traj: Trajectories) -> float:
         """Return the robot's clearance from the movers at the start, m."""

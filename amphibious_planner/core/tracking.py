@@ -39,6 +39,8 @@ MEASUREMENT_STD = 0.03
 ACCELERATION_NOISE = 1e-4
 #: An object whose radius changed more than this share within ``confirm_s`` is not moving.
 SIZE_CHANGE = 0.25
+#: The shape test (:meth:`ObjectTracker._shape_moved`) of a track is done again this often, s.
+SHAPE_CHECK_S = 0.5
 #: How much better, m, an object's old points moved by its track must fit its points now
 #: than unmoved for it to count as moving (a lidar's beams falling elsewhere on a static
 #: surface move voxel means by about a centimetre).
@@ -71,6 +73,7 @@ class Track:
     seen: float
     radii: List[Tuple[float, float]] = field(default_factory=list)    # (t, radius)
     shapes: List[Tuple[float, np.ndarray]] = field(default_factory=list)   # (t, voxel means)
+    shape_checked: Optional[Tuple[float, bool]] = None     # (t, its points moved)
 
     @property
     def position(self) -> np.ndarray:
@@ -224,7 +227,13 @@ class ObjectTracker:
         objects, members = [], []
         order = np.argsort(labels, kind='stable')
         cuts = np.flatnonzero(np.diff(labels[order])) + 1
-        for rows in np.split(order, cuts):
+        largest = self.params.max_object_size
+        lo = np.minimum.reduceat(sub[order], np.r_[0, cuts], axis=0)
+        hi = np.maximum.reduceat(sub[order], np.r_[0, cuts], axis=0)
+        small = (hi - lo).max(axis=1) <= largest        # the rest is structure
+        for rows, keep in zip(np.split(order, cuts), small):
+            if not keep:
+                continue
             means = voxel_reduce(sub[rows], voxel)[:, :dims]
             centre, radius = round_fit(means, self.params.max_object_size)
             radius += 0.5 * voxel
@@ -300,7 +309,9 @@ class ObjectTracker:
         speed = float(np.linalg.norm(tr.velocity))
         if speed < p.min_speed or speed < 2.0 * tr.speed_std:
             return False
-        return self._shape_moved(tr, speed)
+        if tr.shape_checked is None or t - tr.shape_checked[0] >= SHAPE_CHECK_S:
+            tr.shape_checked = (t, self._shape_moved(tr, speed))
+        return tr.shape_checked[1]
 
     def _shape_moved(self, tr: Track, speed: float) -> bool:
         """
