@@ -60,3 +60,16 @@ def test_without_a_route_the_route_marker_is_deleted(params):
                        medium_limits(params['dynamics'])['land'], 0.0)
     assert res.guide_path is None
     assert by_ns(plan_markers(res, q, Time(), 'odom'))['route'].action == Marker.DELETE
+
+
+def test_moving_objects_are_drawn_with_where_they_go(params):
+    from dataclasses import replace
+    from amphibious_planner.core.tracking import Movers
+    res, array, q = one_cycle(params, 'u_trap', 2, 'land')
+    assert len(by_ns(array)['moving_objects'].points) == 0          # none: an empty list
+    movers = Movers(np.array([[2.0, 1.0, 0.0]]), np.array([[0.0, 0.1, 0.0]]), np.array([0.3]))
+    m = by_ns(plan_markers(replace(res, movers=movers), q, Time(sec=3), 'odom'))
+    pts = np.array([(p.x, p.y, p.z) for p in m['moving_objects'].points])
+    assert len(pts) == 2 * 16 + 2
+    np.testing.assert_allclose(np.linalg.norm(pts[:32, :2] - [2.0, 1.0], axis=1), 0.3)
+    np.testing.assert_allclose(pts[-1], [2.0, 1.3, 0.0])           # 3 s at 0.1 m/s

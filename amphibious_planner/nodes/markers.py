@@ -47,6 +47,7 @@ def plan_markers(result: PlanResult, position: np.ndarray, stamp: Time, frame: s
     out += _target_markers(header, result)
     if result.forces is not None:
         out += _force_markers(header, result.forces, position)
+    out.append(_mover_marker(header, result.movers))
     text = _marker(header, 30, Marker.TEXT_VIEW_FACING, NS + '/status')
     text.pose.position = _p(position + np.array([0.0, 0.0, 0.6]))
     text.scale.z = 0.2
@@ -79,6 +80,24 @@ def _window_markers(header: Header, w, position: np.ndarray,
     else:
         chosen.action = Marker.DELETE
     return [lines, chosen]
+
+
+#: Seconds of motion a moving object's velocity line shows.
+MOVER_ARROW_S = 3.0
+
+
+def _mover_marker(header: Header, movers) -> Marker:
+    """Draw each moving object's outline and where its velocity takes it in 3 s (one marker)."""
+    m = _marker(header, 40, Marker.LINE_LIST, NS + '/moving_objects')
+    m.scale.x = 0.02
+    m.color = ColorRGBA(r=1.0, g=0.3, b=0.0, a=1.0)
+    ring = np.linspace(0.0, 2.0 * np.pi, 17)
+    for c, v, r in zip(movers.centres, movers.velocities, movers.radii):
+        pts = c[None, :] + r * np.stack([np.cos(ring), np.sin(ring), np.zeros_like(ring)], 1)
+        for a, b in zip(pts[:-1], pts[1:]):
+            m.points += [_p(a), _p(b)]
+        m.points += [_p(c), _p(c + MOVER_ARROW_S * v)]
+    return m
 
 
 def _route_marker(header: Header, path, position: np.ndarray) -> Marker:

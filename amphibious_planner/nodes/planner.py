@@ -688,6 +688,7 @@ class Planner(Node):
             KeyValue(key='scan_age_s', value=age(self._scan.stamp)),
             KeyValue(key='obstacle_points', value=str(r.obstacle_points if r else 0)),
             KeyValue(key='obstacle_count', value=str(r.obstacle_count if r else 0)),
+            KeyValue(key='moving_objects', value=str(len(r.movers) if r else 0)),
             KeyValue(key='goal_distance_m',
                      value=f'{r.goal_distance:.3f}' if r is not None and
                      math.isfinite(r.goal_distance) else 'nan'),
