@@ -121,8 +121,8 @@
       # Floor heights are remembered this long, s. [0 .. 3600]
       floor_memory_s: 60.0
     tracking:
-      # Follow the small objects of the clouds over cycles, estimate their velocity, and keep every rollout clear of where each moving one will be at that rollout point's time (core/tracking.py); false = a static world, as the paper.
-      enabled: true
+      # Follow the small objects of the clouds over cycles, estimate their velocity, and keep every rollout clear of where each moving one will be at that rollout point's time (core/tracking.py); false = a static world, as the paper.  Off by default: with a lidar and a sonar it does not yet pay (docs/benchmarks.md, "The moving family") and costs 2-5 ms a cycle among many small objects; with a perception stack that sees objects whole it does.
+      enabled: false
       # Objects wider than this are structure (walls, shores, forests), never tracked, m. [0.05 .. 20]
       max_object_size: 1.5
       # A tracked object moves when its estimated speed is at least this (and twice its uncertainty), m/s. [0 .. 10]

@@ -112,11 +112,11 @@ def test_bench_quality_runs_the_moving_family_with_and_without_prediction(tmp_pa
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
-    assert doc['runs'] == 2
+    assert doc['runs'] == 3
     assert {(s['family'], s['method']) for s in doc['summary']} == {
-        ('moving', 'hybrid'), ('moving', 'hybrid_static')}
+        ('moving', 'hybrid'), ('moving', 'hybrid_tracking'), ('moving', 'hybrid_static')}
     moving = doc['figures']['ideal']['moving']
-    assert set(moving) == {'hybrid', 'hybrid_static'}
+    assert set(moving) == {'hybrid', 'hybrid_tracking', 'hybrid_static'}
     assert all(0.0 <= moving[m]['success_rate'] <= 1.0 for m in moving)
 
 

@@ -138,7 +138,7 @@ def test_broken_world_file_exits_2_naming_the_key(tmp_path):
     out = simulate('--world', str(bad))
     assert out.returncode == 2
     assert out.stderr.strip() == ('simulate: error: bad.yaml: obstacles[0].colour: unknown '
-                                  'key (allowed: center, radius, type)')
+                                  'key (allowed: center, motion, radius, type)')
 
 
 @pytest.mark.parametrize('water, words', [

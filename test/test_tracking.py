@@ -19,8 +19,12 @@ obstacles:
 """
 
 
+def tracking_on(params):
+    return dict(params['planner'], **{'tracking.enabled': True})
+
+
 def tracker(params):
-    return ObjectTracker(planner_config(params['planner']).tracking)
+    return ObjectTracker(planner_config(tracking_on(params)).tracking)
 
 
 def ring(centre_xy, radius=0.15):
@@ -97,8 +101,8 @@ def test_a_post_seen_from_one_side_is_placed_at_its_centre():
 @pytest.mark.parametrize('profile', ['ideal', 'robot'])
 def test_the_robot_yields_to_a_cylinder_crossing_its_way(params, profile):
     world = parse_world(CROSSING, source='crossing.yaml')
-    on = simulate(world, 'hybrid', params['planner'], params['dynamics'], params['detector'],
-                  SimulationSettings(profile=profile))
+    on = simulate(world, 'hybrid', tracking_on(params), params['dynamics'],
+                  params['detector'], SimulationSettings(profile=profile))
     assert on.reached and not on.collided and on.contacts == 0, on.summary()
     assert on.min_clearance_m > 0.0
     # it let the cylinder pass: at its closest the cylinder was no longer ahead of it

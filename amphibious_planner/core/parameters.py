@@ -233,11 +233,14 @@ TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
 )
 
 TRACKING_SPECS: Tuple[ParamSpec, ...] = (
-    ParamSpec('tracking.enabled', True,
+    ParamSpec('tracking.enabled', False,
               'Follow the small objects of the clouds over cycles, estimate their '
               'velocity, and keep every rollout clear of where each moving one will be at '
               "that rollout point's time (core/tracking.py); false = a static world, as "
-              'the paper.', 'bool'),
+              'the paper.  Off by default: with a lidar and a sonar it does not yet pay '
+              '(docs/benchmarks.md, "The moving family") and costs 2-5 ms a cycle among '
+              'many small objects; with a perception stack that sees objects whole it '
+              'does.', 'bool'),
     _f('tracking.max_object_size', 1.5, 0.05, 20.0,
        'Objects wider than this are structure (walls, shores, forests), never tracked, m.'),
     _f('tracking.min_speed', 0.02, 0.0, 10.0,

@@ -248,19 +248,24 @@ class ObjectTracker:
         for tr in self.tracks:
             tr.predict(t)
         self.tracks = [tr for tr in self.tracks if t - tr.seen <= p.forget_s]
-        pairs = []
-        for i, (centre, radius, _) in enumerate(objects):
-            for j, tr in enumerate(self.tracks):
-                d = float(np.linalg.norm(tr.position - centre))
-                gate = p.max_speed * max(t - tr.seen, 0.1) + 0.5 * max(radius, tr.radius)
-                if d <= gate:
-                    pairs.append((d, i, j))
         matched: List[Optional[Track]] = [None] * len(objects)
-        used = set()
-        for d, i, j in sorted(pairs):
-            if matched[i] is None and j not in used:
-                matched[i] = self.tracks[j]
-                used.add(j)
+        if objects and self.tracks:
+            # every object against every track at once; nearest pairs first within the gate
+            centres = np.array([o[0] for o in objects])                    # (O, D)
+            radii = np.array([o[1] for o in objects])
+            where = np.array([tr.position for tr in self.tracks])           # (N, D)
+            ages = np.array([max(t - tr.seen, 0.1) for tr in self.tracks])
+            sizes = np.array([tr.radius for tr in self.tracks])
+            d = np.sqrt(((centres[:, None, :] - where[None, :, :]) ** 2).sum(axis=2))
+            gate = p.max_speed * ages[None, :] + \
+                0.5 * np.maximum(radii[:, None], sizes[None, :])
+            ii, jj = np.nonzero(d <= gate)
+            used = set()
+            for k in np.argsort(d[ii, jj], kind='stable'):
+                i, j = int(ii[k]), int(jj[k])
+                if matched[i] is None and j not in used:
+                    matched[i] = self.tracks[j]
+                    used.add(j)
         for i, (centre, radius, means) in enumerate(objects):
             tr = matched[i]
             if tr is None:

@@ -91,7 +91,7 @@ def _print_plant(result: Dict) -> None:
     for r in result['sensor_step']:
         print(f'{r["medium"]:5s} {r["sensor"]} ({r["beams"]} beams, {r["points_median"]} '
               f'returns): step median {r["median_ms"]} ms p99 {r["p99_ms"]} ms; with the '
-              f'ingest (terrain filter, obstacle set) {r["total_median_ms"]} ms')
+              f'ingest (clearing, terrain filter, obstacle set) {r["total_median_ms"]} ms')
 
 
 def _print_loop(result: Dict) -> None:

@@ -76,8 +76,9 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
     """
     Planner work per sensor message, split as the planner node does it.
 
-    *Ingest* is what the node does when a scan or a ping arrives (the mount, the terrain
-    filter, the obstacle set built ahead of the cycle: ``prepare_obstacles``); the *step*
+    *Ingest* is what the node does when a scan or a ping arrives (the mount, the memory
+    cleared of what the beams saw through, the terrain filter, the obstacle set built
+    ahead of the cycle: ``prepare_obstacles``); the *step*
     is its control cycle on that set (``plan`` and the work put off until after the
     command, ``finish_cycle``), what its diagnostics report as ``cycle_ms``; per message
     the two add up to the *total*.
@@ -107,6 +108,7 @@ def sensor_step(reps: int, barn: Optional[str]) -> List[Dict]:
             t = 0.1 * k
             t0 = time.perf_counter()
             pts, origin = rig.frames.to_odom(frame, raw, o.position, o.rotation)
+            planner.clear_seen_through(pts, origin, o.position, medium)
             pts = planner.terrain_filter(pts, origin, o.position, o.rotation, medium, t,
                                          planar_scan=sensor == 'lidar')
             planner.prepare_obstacles(pts, o.position, medium, limits[medium], t)

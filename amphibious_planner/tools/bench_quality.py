@@ -6,8 +6,9 @@ Every world (seeded families of :mod:`bench_worlds`, and BARN) is run with each 
 the point-robot methods have no plant) and/or the ``ideal`` one (all four); the path ratio
 divides the path length by the grid shortest path of :mod:`shortest_path` (among moving
 obstacles, of the world as it starts).  The ``moving`` family runs again as
-``hybrid_static``: prediction and free-space clearing off, side by side; the
-``all_families`` rows are the static families.  In the robot
+``hybrid_tracking`` (motion prediction on) and ``hybrid_static`` (prediction and
+free-space clearing off), side by side; the ``all_families`` rows are the static
+families.  In the robot
 profile a run succeeds when the planner reports the goal and the true position is within
 the world's tolerance, with no contact.  Runs go to a process pool (one per core).
 """
@@ -26,12 +27,15 @@ from .common import progress, shipped_section, UsageError, write_csv
 from .shortest_path import shortest_path_length
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 
-#: The ``moving`` family's worlds are run again as this method: the hybrid planner with
-#: motion prediction and free-space clearing off (a static world, as the paper has it).
+#: The ``moving`` family's worlds are run again as these methods: the hybrid planner with
+#: motion prediction on (``tracking.enabled``, off by default), and with prediction and
+#: free-space clearing both off (a static world, as the paper has it).
+TRACKING_VARIANT = 'hybrid_tracking'
+TRACKING_OVERRIDES = {'tracking.enabled': True}
 STATIC_VARIANT = 'hybrid_static'
 STATIC_OVERRIDES = {'tracking.enabled': False, 'guide.clear_free_space': False}
 #: Every method a run may have, in the order the plots list them.
-RUN_METHODS = METHODS + (STATIC_VARIANT,)
+RUN_METHODS = METHODS + (TRACKING_VARIANT, STATIC_VARIANT)
 #: A run that has not come 5 cm closer to the goal for this long (simulated) ends 'stuck'.
 STUCK_S = 120.0
 #: BARN's 100 s limit is for a 2 m/s Jackal; the fish crawls at 0.13 m/s on land.
@@ -98,8 +102,9 @@ def _run_world(job: Tuple) -> List[Dict]:
     out = []
     for profile in profiles:
         runs = [(m, m, planner) for m in methods_of(profile, methods)]
-        if family == 'moving':          # the same worlds without prediction and clearing
-            runs.append((STATIC_VARIANT, 'hybrid', dict(planner, **STATIC_OVERRIDES)))
+        if family == 'moving':          # the same worlds with prediction, and with neither
+            runs += [(TRACKING_VARIANT, 'hybrid', dict(planner, **TRACKING_OVERRIDES)),
+                     (STATIC_VARIANT, 'hybrid', dict(planner, **STATIC_OVERRIDES))]
         for label, method, values in runs:
             res = simulate(world, method, values, dynamics, detector,
                            SimulationSettings(max_time_s=steps * 0.1, stuck_time_s=STUCK_S,
@@ -311,7 +316,7 @@ def quality_suite(args) -> Dict:
                 m: {k: pick('moving', m, k, profile)
                     for k in ('success_rate', 'collision_rate', 'contacts',
                               'time_to_goal_median_s')}
-                for m in ('hybrid', STATIC_VARIANT)}
+                for m in ('hybrid', TRACKING_VARIANT, STATIC_VARIANT)}
         if profile == 'ideal':
             figs[profile]['traditional_apf_success_u_trap'] = pick(
                 'u_trap', 'traditional_apf', 'success_rate', profile)
