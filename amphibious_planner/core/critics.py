@@ -271,17 +271,20 @@ class PredictedClearanceCritic(Critic):
         along = self._distance(pos[:, :, :dims], t, dims)                    # (K, T)
         later = horizon + HOLD_STEP_S * np.arange(1, int(self.hold_s / HOLD_STEP_S) + 1)
         if len(later):
-            held = self._distance(pos[:, -1:, :dims], later, dims, end=True).min(axis=1)
+            held = self._distance(pos[:, -1:, :dims], later, dims).min(axis=1)
         else:
             held = np.full(len(pos), np.inf)
         self._cache = (id(traj), along, held)
         return along, held
 
-    def _distance(self, pts: np.ndarray, t: np.ndarray, dims: int,
-                  end: bool = False) -> np.ndarray:
-        """Clearance of (K, T', D) points (T' = 1 with ``end``) at the times ``t``."""
+    def _distance(self, pts: np.ndarray, t: np.ndarray, dims: int) -> np.ndarray:
+        """
+        Clearance of (K, T', D) points at the times ``t`` (T,), (K, T).
+
+        T' is T (each point at its own time) or 1 (one point, a rollout's end, at all).
+        """
         m = self.movers
-        cols = [pts[:, :, k] if not end else pts[:, :1, k] for k in range(dims)]  # (K, T')
+        cols = [pts[:, :, k] for k in range(dims)]                         # (K, T')
         out = None
         for c, v, r in zip(m.centres, m.velocities, m.radii):
             sq = None

@@ -98,8 +98,7 @@ def seen_through(points: np.ndarray, origin: np.ndarray, ends: np.ndarray, cell:
     if not len(idx):
         return out
     if planar:
-        angle, cand = _nearest_in_azimuth(ray, rel[idx])
-        covering = _fan_covering(ray)
+        angle, cand, covering = _nearest_in_azimuth(ray, rel[idx])
     else:
         angle, cand, covering = _nearest_in_direction(ray / length[:, None],
                                                       rel[idx] / dist[idx, None], dist[idx],
@@ -119,7 +118,8 @@ def _nearest_in_azimuth(ray: np.ndarray, rel: np.ndarray):
     """
     Find the :data:`CANDIDATE_BEAMS` beams nearest each point by azimuth (a planar fan).
 
-    :return: (angles (M, K) rad, beam indices (M, K)).
+    :return: (angles (M, K) rad, beam indices (M, K), the covering angle: :data:`COVERING`
+        x the fan's fourth-nearest-beam angle, two of its steps).
     """
     az = np.arctan2(ray[:, 1], ray[:, 0])
     order = np.argsort(az, kind='stable')
@@ -131,15 +131,10 @@ def _nearest_in_azimuth(ray: np.ndarray, rel: np.ndarray):
     cols = (at[:, None] + np.arange(-(k // 2), k - k // 2)[None, :]) % n   # wrap at +-pi
     cand = order[cols]
     diff = np.abs(point_az[:, None] - az[cand])
-    return np.minimum(diff, 2.0 * math.pi - diff), cand
-
-
-def _fan_covering(ray: np.ndarray) -> float:
-    """:data:`COVERING` x a planar fan's fourth-nearest-beam angle (two of its steps)."""
-    az = np.sort(np.arctan2(ray[:, 1], ray[:, 0]))
-    steps = np.diff(az)
+    steps = np.diff(sorted_az)
     steps = steps[steps > 1e-12]
-    return COVERING * 2.0 * float(np.median(steps)) if len(steps) else 0.0
+    covering = COVERING * 2.0 * float(np.median(steps)) if len(steps) else 0.0
+    return np.minimum(diff, 2.0 * math.pi - diff), cand, covering
 
 
 #: Beams the covering angle of a 3-D pattern is estimated from.

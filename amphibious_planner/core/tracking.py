@@ -216,7 +216,7 @@ class ObjectTracker:
     # ---------------------------------------------------------------- steps
     def _objects(self, pts: np.ndarray, voxel: float, merge: float, dims: int,
                  height: float):
-        """Group the cloud; return ([(centre (D,), radius)], [row indices of each])."""
+        """Group the cloud; return ([(centre (D,), radius, voxel means)], [rows of each])."""
         finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
         if not len(finite):
             return [], []
@@ -274,10 +274,9 @@ class ObjectTracker:
                 cov = np.zeros((dims, 2, 2))
                 cov[:, 0, 0] = MEASUREMENT_STD ** 2
                 cov[:, 1, 1] = p.max_speed ** 2
-                tr = Track(self._next, x, cov, radius, t, t, [(t, radius)], [(t, means)])
+                self.tracks.append(Track(self._next, x, cov, radius, t, t, [(t, radius)],
+                                         [(t, means)]))
                 self._next += 1
-                self.tracks.append(tr)
-                matched[i] = None
             else:
                 tr.correct(centre, radius, t)
                 tr.radii = [(s, r) for s, r in tr.radii if s >= t - p.confirm_s]
@@ -335,17 +334,15 @@ class ObjectTracker:
         if not old or not len(now):
             return False
         t_old, then = old[0]
-        shift = tr.velocity * (t_now - t_old)
+        shifted = then + tr.velocity[None, :] * (t_now - t_old)
+        # both ways: what came into view meanwhile has no old point near, what left it no
+        # new one; a static object's remaining part fits either way unmoved
+        if not _fits_better(cKDTree(then).query(now)[0], cKDTree(shifted).query(now)[0]):
+            return False
         tree_now = cKDTree(now)
-        for a, b in ((now, then), (then, None)):
-            # both ways: what came into view meanwhile has no old point near, what left
-            # it no new one; a static object's remaining part fits either way unmoved
-            if b is None:
-                still, _ = tree_now.query(a)
-                moved, _ = tree_now.query(a + shift[None, :])
-            else:
-                still, _ = cKDTree(b).query(a)
-                moved, _ = cKDTree(b + shift[None, :]).query(a)
-            if not float(np.median(moved)) + MIN_GAIN < float(np.median(still)):
-                return False
-        return True
+        return _fits_better(tree_now.query(then)[0], tree_now.query(shifted)[0])
+
+
+def _fits_better(still: np.ndarray, moved: np.ndarray) -> bool:
+    """Tell whether nearest-point distances ``moved`` beat ``still`` by ``MIN_GAIN``."""
+    return float(np.median(moved)) + MIN_GAIN < float(np.median(still))

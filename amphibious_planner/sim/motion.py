@@ -66,11 +66,6 @@ class Motion:
         """Return how far the obstacle has moved from its start at time(s) ``t``."""
         return self.position(t) - self.start
 
-    def velocity_at(self, t: float, dt: float = 1e-3) -> np.ndarray:
-        """Return the obstacle's velocity at ``t`` (a central difference), m/s."""
-        lo = max(t - dt, 0.0)
-        return (self.position(t + dt) - self.position(lo)) / (t + dt - lo)
-
     def _bounce(self, t: np.ndarray) -> np.ndarray:
         # per axis a triangle wave: the free path unfolded into period 2 L, folded back
         span = self.high - self.low

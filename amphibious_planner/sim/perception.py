@@ -72,11 +72,11 @@ class SimulatedSensor:
         self.sensor_range = float(sensor_range)
         self.noise_std = float(noise_std)
         parts = _surfaces(world, resolution)
-        moving = [i for i, m in enumerate(world.motions) if m is not None]
-        still = [p for i, p in enumerate(parts) if i not in set(moving)]
+        motions = world.motions or (None,) * len(parts)
+        still = [p for p, m in zip(parts, motions) if m is None]
         self.surface = np.concatenate(still) if still else np.zeros((0, 3))
         self._tree = cKDTree(self.surface) if len(self.surface) else None
-        self._moving = [(world.motions[i], parts[i]) for i in moving]
+        self._moving = [(m, p) for p, m in zip(parts, motions) if m is not None]
         self._rng = np.random.default_rng(seed)
 
     def sense(self, position: np.ndarray, t: float = 0.0) -> np.ndarray:

@@ -45,8 +45,8 @@ def _moving_doc(seed: int, rng: np.random.Generator) -> Dict:
     By seed: a BARN-like field on land (cylinders at 0.03-0.10 m/s), open water (spheres at
     0.05-0.20 m/s, a little vertical motion) or a shore crossing with swimmers (spheres
     in the water).  Each bounces inside a box between the start and the goal (none starts
-    nearer than 1.5 m to either), heading across the start-goal line within 45 deg: none
-    runs at the robot's start.
+    nearer than 1.5 m to either), heading across the start-goal line within 0.8 rad
+    (46 deg): none runs at the robot's start.
     """
     kind = MOVING_KINDS[seed % len(MOVING_KINDS)]
     length = float(rng.uniform(8.0, 11.0))
