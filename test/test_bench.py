@@ -29,9 +29,19 @@ def test_bench_step_quick_json_shape_and_files(tmp_path):
             # the reference and the fast window agree on every compared input
             assert r['same_command'] is True and r['speedup'] > 0
     assert doc['figures']['all_same_command'] is True
+    # 8 crossing objects, tracked (after the tracks are confirmed) and timed against the
+    # same planner without tracking
+    assert [r['medium'] for r in doc['moving']] == ['land', 'water']
+    for r in doc['moving']:
+        assert r['movers'] == 8 and r['tracked_mean'] >= 6.0, r
+        assert r['cycle_median_ms'] > 0 and r['untracked_total_median_ms'] > 0
+        assert math.isfinite(r['extra_cycle_ms']) and math.isfinite(r['extra_total_ms'])
+        assert doc['figures'][f'{r["medium"]}_extra_cycle_ms_8_moving'] == r['extra_cycle_ms']
     assert doc['memory']['land_peak_mb_100k_points'] > 0
     with open(tmp_path / 'step.csv') as f:
         assert len(list(csv.DictReader(f))) == len(rows)
+    with open(tmp_path / 'step_moving.csv') as f:
+        assert len(list(csv.DictReader(f))) == 2
     assert (tmp_path / 'step.png').stat().st_size > 10_000
 
 

@@ -22,7 +22,7 @@ The planner has two sets (:func:`standard_critics`, :func:`escape_critics`):
 """
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -227,8 +227,8 @@ class PredictedClearanceCritic(Critic):
     Each mover (:class:`tracking.Movers`) is a disc on land, a ball under water, of its
     radius around c + v t; a rollout point at t = k dt is tested against every mover at
     that same t, and the rollout's end, where the robot could stop, against where they
-    will be for ``hold_s`` more (every :data:`HOLD_STEP_S`): a rollout that ends in a
-    mover's way is no way to wait for it.
+    will be over ``hold_s`` more (the whole interval, :meth:`_held`): a rollout that
+    ends in a mover's way is no way to wait for it.
 
     :meth:`admit` rejects a rollout that comes within ``margin`` of a mover during the
     rollout (or, inside the margin of one already, closer than the robot is now: it may
@@ -257,44 +257,75 @@ class PredictedClearanceCritic(Critic):
 
     def clearance(self, traj: Trajectories) -> Tuple[np.ndarray, np.ndarray]:
         """
-        Return the clearance from the movers, m: along the rollouts, and held at their end.
+        Return the least clearance from the movers, m: along the rollouts, and held at their end.
 
-        :return: ((K, T) at each rollout point's time, (K,) the least at the rollout's end
-            over the ``hold_s`` after it).
+        :return: ((K,) the least over the rollout's points, each at its own time, (K,) the
+            least at the rollout's end over the ``hold_s`` after it).
         """
         if self._cache is not None and self._cache[0] == id(traj):
             return self._cache[1], self._cache[2]
         pos = traj.positions
         dims = 2 if traj.planar else 3
         horizon = pos.shape[1] * self.dt
-        t = self.dt * np.arange(1, pos.shape[1] + 1, dtype=float)
-        along = self._distance(pos[:, :, :dims], t, dims)                    # (K, T)
-        later = horizon + HOLD_STEP_S * np.arange(1, int(self.hold_s / HOLD_STEP_S) + 1)
-        if len(later):
-            held = self._distance(pos[:, -1:, :dims], later, dims).min(axis=1)
+        origin = np.asarray(traj.start.position, dtype=float)[:dims]
+        # float32 relative to the robot's start: 0.1 um at 1 m, twice as fast as float64
+        cols = [(pos[:, :, k] - origin[k]).astype(np.float32) for k in range(dims)]
+        along = self._least(cols, self.movers.centres[:, :dims] - origin)
+        if self.hold_s > 0.0:
+            held = self._held(pos[:, -1, :dims], horizon)
         else:
             held = np.full(len(pos), np.inf)
         self._cache = (id(traj), along, held)
         return along, held
 
-    def _distance(self, pts: np.ndarray, t: np.ndarray, dims: int) -> np.ndarray:
+    def _least(self, cols: List[np.ndarray], centres: np.ndarray) -> np.ndarray:
         """
-        Clearance of (K, T', D) points at the times ``t`` (T,), (K, T).
+        Return the least clearance, (K,), of the rollouts' points from the movers.
 
-        T' is T (each point at its own time) or 1 (one point, a rollout's end, at all).
+        :param cols: the points, a (K, T) array per coordinate; point k of step i is at
+            t_i = (i + 1) dt and tested against each mover j at c_j + v_j t_i.
+        :param centres: (N, D) the c_j, in the frame of ``cols``.
+        Per mover the squared distances of every point at its time, their least per
+        rollout, and only then a square root: a mover costs 3 D passes over (K, T).
         """
         m = self.movers
-        cols = [pts[:, :, k] for k in range(dims)]                         # (K, T')
+        t = self.dt * np.arange(1, cols[0].shape[1] + 1, dtype=float)
         out = None
-        for c, v, r in zip(m.centres, m.velocities, m.radii):
+        buf = np.empty_like(cols[0])
+        for c, v, r in zip(centres, m.velocities, m.radii):
             sq = None
-            for k in range(dims):       # per coordinate: no (K, T, D) temporaries
-                g = cols[k] - (c[k] + t * v[k])[None, :]
-                sq = g * g if sq is None else sq + g * g
-            d = np.sqrt(sq, out=sq)
+            for k, col in enumerate(cols):      # per coordinate: no (K, T, D) temporaries
+                at = (c[k] + t * v[k]).astype(np.float32)
+                g = np.subtract(col, at[None, :], out=buf if sq is not None else None)
+                g *= g
+                if sq is None:
+                    sq = g
+                else:
+                    sq += g
+            d = np.sqrt(sq.min(axis=1).astype(float))
             d -= r + self.radius
             out = d if out is None else np.minimum(out, d, out=out)
         return out
+
+    def _held(self, ends: np.ndarray, horizon: float) -> np.ndarray:
+        """
+        Return the least clearance, (K,), of the rollouts' ``ends`` (K, D) after ``horizon``.
+
+        Over the ``hold_s`` after the horizon a mover's centre runs along a segment, from
+        c + v horizon to c + v (horizon + hold_s): the least distance of a resting point
+        from it is the point's distance from that segment (exact, where sampling the hold
+        could step over a small mover).
+        """
+        m = self.movers
+        dims = ends.shape[1]
+        a = m.centres[:, :dims] + horizon * m.velocities[:, :dims]          # (N, D)
+        s = self.hold_s * m.velocities[:, :dims]                            # (N, D)
+        rel = ends[:, None, :] - a[None, :, :]                              # (K, N, D)
+        ss = (s * s).sum(axis=1)
+        along = np.clip((rel * s[None]).sum(axis=2) / np.maximum(ss, 1e-12)[None], 0.0, 1.0)
+        gap = rel - along[:, :, None] * s[None]
+        d = np.sqrt((gap * gap).sum(axis=2)) - (m.radii + self.radius)[None, :]
+        return d.min(axis=1)
 
     def now(self, traj: Trajectories) -> float:
         """Return the robot's clearance from the movers at the start, m."""
@@ -306,9 +337,9 @@ class PredictedClearanceCritic(Critic):
     def admit(self, traj: Trajectories) -> Optional[np.ndarray]:
         if not len(self.movers):
             return None
-        along, held = self.clearance(traj)
+        least, held = self.clearance(traj)
         floor = min(self.margin, self.now(traj) - ESCAPE_STEP)
-        during = (along >= floor).all(axis=1)
+        during = least >= floor
         waits = during & (held >= self.margin)
         static = traj.clearance.min(axis=1) >= self.margin
         if (waits & static).any():
@@ -317,19 +348,16 @@ class PredictedClearanceCritic(Critic):
             return during
         # nothing keeps clear of it (it comes at the robot faster than the robot can get
         # out of its way): the rollouts that stay farthest from it, not a stop in its way
-        least = along.min(axis=1)
         best = float(least[static].max()) if static.any() else float(least.max())
         return least >= best - DODGE_TOLERANCE
 
     def score(self, traj, admissible, terms):
         if not len(self.movers):
             return np.full(len(traj.commands), self.cap)
-        along, held = self.clearance(traj)
-        return np.clip(np.minimum(along.min(axis=1), held), 0.0, self.cap)
+        least, held = self.clearance(traj)
+        return np.clip(np.minimum(least, held), 0.0, self.cap)
 
 
-#: Step of the hold after a rollout's end that :class:`PredictedClearanceCritic` tests, s.
-HOLD_STEP_S = 0.25
 #: When no rollout keeps clear of a mover, those within this of the clearest are admitted, m.
 DODGE_TOLERANCE = 0.01
 

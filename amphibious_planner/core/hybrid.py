@@ -274,14 +274,21 @@ class HybridPlanner:
         if self.config.tracking.enabled and medium in ('land', 'water'):
             if t is None or not np.isfinite(np.asarray(position, float)).all():
                 return False
-            cloud, _ = self._split_moving(cloud, position, medium == 'land', t)
+            cloud, _ = self._split_moving(cloud, position, medium == 'land', limits, t)
         return self.views.prepare(self.config, cloud, position, medium, limits)
 
-    def _split_moving(self, cloud, position: np.ndarray, planar: bool, t: float):
-        """Return (the cloud without its moving objects, the movers) (:mod:`tracking`)."""
+    def _split_moving(self, cloud, position: np.ndarray, planar: bool,
+                      limits: DynamicLimits, t: float):
+        """
+        Return (the cloud without its moving objects, the movers) (:mod:`tracking`).
+
+        Objects are followed within the crop radius plus the way the fastest one
+        (``tracking.max_speed``) comes over the horizon: farther ones cannot reach a rollout.
+        """
         cfg = self.config
+        reach = cfg.crop_radius(limits) + cfg.tracking.max_speed * cfg.dwa.horizon_s
         return self.tracker.split(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
-                                  planar, float(position[2]), t)
+                                  planar, np.asarray(position, dtype=float), t, reach)
 
     def finish_cycle(self) -> None:
         """
@@ -338,7 +345,7 @@ class HybridPlanner:
         planar = medium == 'land'
         movers = NO_MOVERS
         if cfg.tracking.enabled:
-            cloud, movers = self._split_moving(cloud, q, planar, t)
+            cloud, movers = self._split_moving(cloud, q, planar, limits, t)
             movers = movers.at(t)
         obstacles = self.views.for_cycle(cfg, cloud, q, planar, limits)
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)

@@ -69,13 +69,22 @@ def voxel_reduce(points: np.ndarray, voxel: float):
     """
     if len(points) == 0:
         return np.zeros((0, 3))
+    return voxel_means(points, voxel)[0]
+
+
+def voxel_means(points: np.ndarray, voxel: float):
+    """
+    Return (the mean of each occupied voxel's points (M, 3), each point's voxel (N,)).
+
+    :param points: (N, 3) float64, finite, N > 0.
+    """
     cells = np.floor(points / voxel).astype(np.int64)
     codes, _, _ = _encode(cells)
     _, inverse, counts = np.unique(codes, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     reduced = np.stack([np.bincount(inverse, weights=points[:, k]) for k in range(3)],
                        axis=1) / counts[:, None]
-    return reduced
+    return reduced, inverse
 
 
 def group_obstacles(points: np.ndarray, cell: float) -> np.ndarray:

@@ -1,8 +1,9 @@
 """
 Moving obstacles: objects tracked over cycles, their velocity estimated, their path predicted.
 
-Each cycle the current cloud (before the memory adds to it) is grouped into objects as
-the obstacle set groups it (voxel means, cells of ``apf.obstacle_merge_distance``), each
+Each cycle the current cloud (before the memory adds to it), within reach of the robot, is
+reduced to voxel means and grouped into objects as the obstacle set groups (connected
+cells of ``apf.obstacle_merge_distance``), each
 placed by a circle or sphere fitted to what is seen of it (:func:`round_fit`); an
 object no wider than ``tracking.max_object_size`` is a candidate (a wall, a shore or a
 forest is structure).  Candidates are matched to tracks by their centroids, nearest first
@@ -22,14 +23,15 @@ or a ball (under water) of its size around the predicted centre, c + v t, which
 point against at that point's own time.
 """
 
-from dataclasses import dataclass, field
+from collections import deque
+from dataclasses import dataclass
 import math
-from typing import List, Optional, Tuple
+from typing import Deque, List, Optional, Tuple
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .obstacles import group_obstacles, voxel_reduce
+from .obstacles import group_obstacles, voxel_means
 from .parameters import spec_defaults, TRACKING_SPECS
 
 #: Standard deviation of an object's centroid as measured, m (voxel means, partial views).
@@ -41,6 +43,8 @@ ACCELERATION_NOISE = 1e-4
 SIZE_CHANGE = 0.25
 #: The shape test (:meth:`ObjectTracker._shape_moved`) of a track is done again this often, s.
 SHAPE_CHECK_S = 0.5
+#: A track keeps its object's points for the shape test this often, s.
+SHAPE_KEEP_S = 0.2
 #: How much better, m, an object's old points moved by its track must fit its points now
 #: than unmoved for it to count as moving (a lidar's beams falling elsewhere on a static
 #: surface move voxel means by about a centimetre).
@@ -61,53 +65,26 @@ class TrackingParams:
     hold_s: float
 
 
-@dataclass
+@dataclass(frozen=True)
 class Track:
-    """One followed object: a Kalman filter per axis over (position, velocity)."""
+    """One followed object as it stands after the last update (read-only)."""
 
     ident: int
-    x: np.ndarray               # (D, 2): position and velocity per axis
-    p: np.ndarray               # (D, 2, 2): their covariance per axis
+    position: np.ndarray        # (D,) m
+    velocity: np.ndarray        # (D,) m/s
     radius: float
     born: float
     seen: float
-    radii: List[Tuple[float, float]] = field(default_factory=list)    # (t, radius)
-    shapes: List[Tuple[float, np.ndarray]] = field(default_factory=list)   # (t, voxel means)
-    shape_checked: Optional[Tuple[float, bool]] = None     # (t, its points moved)
+    speed_std: float            # the standard deviation of the speed estimate, m/s
 
-    @property
-    def position(self) -> np.ndarray:
-        return self.x[:, 0]
 
-    @property
-    def velocity(self) -> np.ndarray:
-        return self.x[:, 1]
+@dataclass
+class _History:
+    """What a track's moving test looks back on (:meth:`ObjectTracker._is_moving`)."""
 
-    @property
-    def speed_std(self) -> float:
-        """Return the standard deviation of the speed estimate, m/s."""
-        return float(math.sqrt(max(float(self.p[:, 1, 1].max()), 0.0)))
-
-    def predict(self, t: float) -> None:
-        dt = t - self.seen
-        if dt <= 0.0:
-            return
-        f = np.array([[1.0, dt], [0.0, 1.0]])
-        q = ACCELERATION_NOISE * np.array([[dt ** 3 / 3.0, dt ** 2 / 2.0],
-                                           [dt ** 2 / 2.0, dt]])
-        self.x = self.x @ f.T
-        self.p = f[None] @ self.p @ f.T[None] + q[None]
-
-    def correct(self, z: np.ndarray, radius: float, t: float) -> None:
-        r = MEASUREMENT_STD ** 2
-        s = self.p[:, 0, 0] + r                                  # (D,)
-        k = self.p[:, :, 0] / s[:, None]                          # (D, 2)
-        innovation = z - self.x[:, 0]
-        self.x = self.x + k * innovation[:, None]
-        self.p = self.p - k[:, :, None] * self.p[:, 0:1, :]
-        self.radius = radius
-        self.seen = t
-        self.radii.append((t, radius))
+    radii: Deque[Tuple[float, float]]                   # (t, radius)
+    shapes: List[Tuple[float, np.ndarray]]              # (t, voxel means)
+    shape_checked: Optional[Tuple[float, bool]] = None  # (t, its points moved)
 
 
 @dataclass(frozen=True)
@@ -154,195 +131,342 @@ def round_fit(points: np.ndarray, largest: float) -> Tuple[np.ndarray, float]:
     face, a few points, or a radius above ``largest`` / 2 or below their own spread) the
     centre is their mean and the radius their largest distance from it.
     """
-    centre = points.mean(axis=0)
-    spread = float(np.sqrt(((points - centre) ** 2).sum(axis=1)).max())
-    if len(points) < 2 * points.shape[1] + 1:
-        return centre, spread
-    rel = points - centre
-    a = np.hstack([2.0 * rel, np.ones((len(rel), 1))])
-    b = (rel * rel).sum(axis=1)
-    sol, _, rank, _ = np.linalg.lstsq(a, b, rcond=None)
-    if rank < a.shape[1]:
-        return centre, spread
-    c = sol[:-1]
-    r2 = float(sol[-1] + c @ c)
-    if r2 <= 0.0:
-        return centre, spread
-    radius = math.sqrt(r2)
-    if radius > 0.5 * largest or radius < 0.5 * spread:
-        return centre, spread
-    return centre + c, radius
+    centres, radii = round_fits(np.asarray(points, dtype=float), np.zeros(1, np.int64),
+                                largest)
+    return centres[0], float(radii[0])
+
+
+#: A fit's scatter matrix S with det(S) below this share of trace(S)^D is flat (collinear
+#: or coplanar points; about its smallest over its largest eigenvalue): no circle or
+#: sphere is fitted to it.
+FLAT = 1e-9
+
+
+def round_fits(points: np.ndarray, starts: np.ndarray,
+               largest: float) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    :func:`round_fit` of many objects at once: (centres (G, D), radii (G,)).
+
+    :param points: (M, D), the objects' points one after the other.
+    :param starts: (G,) where each object's points begin in ``points`` (increasing).
+    Kasa's fit on the points p centred on their mean (so that they sum to 0) is
+    S c = sum(p |p|^2) / 2 and r^2 = |c|^2 + sum(|p|^2) / n, with S the scatter matrix
+    sum(p p^T): a D x D solve per object, all of them together.
+    """
+    dims = points.shape[1]
+    n = np.diff(np.r_[starts, len(points)])
+    mean = np.add.reduceat(points, starts, axis=0) / n[:, None]
+    rel = points - np.repeat(mean, n, axis=0)
+    q = (rel * rel).sum(axis=1)
+    spread = np.sqrt(np.maximum.reduceat(q, starts))
+    scatter = np.add.reduceat(rel[:, :, None] * rel[:, None, :], starts, axis=0)  # (G, D, D)
+    trace = np.trace(scatter, axis1=1, axis2=2)
+    if dims == 2:
+        det = scatter[:, 0, 0] * scatter[:, 1, 1] - scatter[:, 0, 1] ** 2
+    else:
+        det = np.linalg.det(scatter)
+    fit = (n >= 2 * dims + 1) & (det > FLAT * trace ** dims) & (trace > 0.0)
+    centres, radii = mean.copy(), spread.copy()
+    if fit.any():
+        rhs = 0.5 * np.add.reduceat(rel * q[:, None], starts, axis=0)[fit]
+        c = np.linalg.solve(scatter[fit], rhs[:, :, None])[:, :, 0]
+        r2 = (c * c).sum(axis=1) + np.add.reduceat(q, starts)[fit] / n[fit]
+        radius = np.sqrt(r2)
+        ok = (radius <= 0.5 * largest) & (radius >= 0.5 * spread[fit])
+        rows = np.flatnonzero(fit)[ok]
+        centres[rows] += c[ok]
+        radii[rows] = radius[ok]
+    return centres, radii
+
+
+@dataclass(frozen=True)
+class _Objects:
+    """The candidate objects of one cloud (:meth:`ObjectTracker._objects`)."""
+
+    centres: np.ndarray         # (O, D)
+    radii: np.ndarray           # (O,)
+    means: List[np.ndarray]     # O x (n, D): each one's voxel means
+    rows: np.ndarray            # (N,) the object of each cloud row, -1 for none
+
+    def __len__(self) -> int:
+        return len(self.radii)
 
 
 class ObjectTracker:
-    """Tracks the small objects of the clouds (see the module docstring)."""
+    """
+    Tracks the small objects of the clouds (see the module docstring).
+
+    The tracks are held as arrays (one row each, a Kalman filter per axis over position
+    and velocity, its covariance as the three entries p00, p01, p11) so that a cycle costs
+    a fixed number of numpy calls whatever the number of objects; only the moving test of
+    the few tracks fast enough to be moving looks at their history one by one.
+    """
 
     def __init__(self, params: TrackingParams):
         self.params = params
-        self.tracks: List[Track] = []
         self._next = 0
-        self._recent: List[Tuple[object, np.ndarray, Movers]] = []
+        self.reset()
 
     def reset(self) -> None:
         """Forget every track (a clock jump, a new medium)."""
-        self.tracks = []
-        self._recent = []
+        self._dims = 0
+        self._recent: List[Tuple[object, np.ndarray, Movers]] = []
+        self._set_empty(0)
+
+    def _set_empty(self, dims: int) -> None:
+        self._dims = dims
+        self.ids = np.zeros(0, dtype=np.int64)
+        self.x = np.zeros((0, dims))            # position
+        self.v = np.zeros((0, dims))            # velocity
+        self.p00 = np.zeros((0, dims))
+        self.p01 = np.zeros((0, dims))
+        self.p11 = np.zeros((0, dims))
+        self.radius = np.zeros(0)
+        self.born = np.zeros(0)
+        self.seen = np.zeros(0)
+        self.stamp = np.zeros(0)                # the time x and v are for
+        self.history: List[_History] = []
+
+    @property
+    def tracks(self) -> List[Track]:
+        """Return the tracks as they stand (read-only copies)."""
+        std = np.sqrt(np.maximum(self.p11.max(axis=1), 0.0)) if len(self.ids) else []
+        return [Track(int(self.ids[i]), self.x[i].copy(), self.v[i].copy(),
+                      float(self.radius[i]), float(self.born[i]), float(self.seen[i]),
+                      float(std[i])) for i in range(len(self.ids))]
 
     def split(self, cloud: np.ndarray, voxel: float, merge: float, planar: bool,
-              height: float, t: float) -> Tuple[np.ndarray, Movers]:
+              centre, t: float, reach: float = math.inf) -> Tuple[np.ndarray, Movers]:
         """
         Update the tracks with ``cloud``; return (the cloud without the movers, the movers).
 
-        On land (``planar``) objects are grouped and followed in the horizontal (at
-        ``height``).  The same cloud object again (a cycle without new data) returns the
+        :param centre: the robot's position (3,), or on land its height alone: objects are
+            looked for within ``reach`` of it (in the horizontal on land).
+        On land (``planar``) objects are grouped and followed in the horizontal, at the
+        robot's height.  The same cloud object again (a cycle without new data) returns the
         same answer, without updating: a track is corrected once per measurement.
         """
+        centre = np.atleast_1d(np.asarray(centre, dtype=float))
+        height = float(centre[-1])
         for seen, static, movers in self._recent:
             if seen is cloud:
                 return static, movers
         pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
         dims = 2 if planar else 3
-        if self.tracks and (t < max(tr.seen for tr in self.tracks) or
-                            len(self.tracks[0].position) != dims):
-            self.reset()            # the clock went back, or the medium changed
-        objects, members = self._objects(pts, voxel, merge, dims, height)
+        if dims != self._dims or (len(self.ids) and t < float(self.seen.max())):
+            self.reset()                # the clock went back, or the medium changed
+            self._set_empty(dims)
+        objects = self._objects(pts, voxel, merge, dims, height,
+                                centre if len(centre) == 3 else None, reach)
         matched = self._associate(objects, t, dims)
-        movers, moving_rows = self._movers(objects, members, matched, dims, height, t)
-        # without movers the cloud itself (a set prepared from it is known by identity)
-        static = cloud if not len(moving_rows) else np.delete(pts, moving_rows, axis=0)
+        moving = self._moving(matched, objects.means, t)
+        movers = NO_MOVERS
+        static = cloud          # without movers the cloud itself (a prepared set knows it)
+        if moving.any():
+            j = matched[moving]
+            centres = np.full((len(j), 3), float(height))
+            velocities = np.zeros((len(j), 3))
+            centres[:, :dims] = self.x[j]
+            velocities[:, :dims] = self.v[j]
+            movers = Movers(centres, velocities, objects.radii[moving], t)
+            flag = np.r_[moving, False]                 # index -1: a row of no object
+            static = np.compress(~flag[objects.rows], pts, axis=0)
         self._recent = [(cloud, static, movers)] + self._recent[:RECENT_CLOUDS - 1]
         return static, movers
 
     # ---------------------------------------------------------------- steps
     def _objects(self, pts: np.ndarray, voxel: float, merge: float, dims: int,
-                 height: float):
-        """Group the cloud; return ([(centre (D,), radius, voxel means)], [rows of each])."""
-        finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
+                 height: float, centre: Optional[np.ndarray], reach: float) -> _Objects:
+        """
+        Group the cloud's voxel means into objects; keep those small enough to track.
+
+        The cloud (within ``reach`` of ``centre``, if given) is reduced to voxel means once;
+        the means are grouped as the obstacle set groups (cells of ``merge``) and fitted
+        all together (:func:`round_fits`).
+        """
+        rows = np.full(len(pts), -1, dtype=np.int64)
+        near = np.isfinite(pts).all(axis=1)
+        if centre is not None and math.isfinite(reach):
+            g = pts[:, :dims] - centre[None, :dims]
+            with np.errstate(invalid='ignore'):
+                near &= (g * g).sum(axis=1) <= reach * reach
+        finite = np.flatnonzero(near)
         if not len(finite):
-            return [], []
-        sub = pts[finite].copy()
+            return _Objects(np.zeros((0, dims)), np.zeros(0), [], rows)
+        sub = pts[finite]
         if dims == 2:
+            sub = sub.copy()
             sub[:, 2] = height
-        labels = group_obstacles(sub, merge)
-        objects, members = [], []
+        means, inverse = voxel_means(sub, voxel)
+        labels = group_obstacles(means, merge)
         order = np.argsort(labels, kind='stable')
         cuts = np.flatnonzero(np.diff(labels[order])) + 1
+        starts = np.r_[0, cuts]
+        ordered = means[order]
         largest = self.params.max_object_size
-        lo = np.minimum.reduceat(sub[order], np.r_[0, cuts], axis=0)
-        hi = np.maximum.reduceat(sub[order], np.r_[0, cuts], axis=0)
-        small = (hi - lo).max(axis=1) <= largest        # the rest is structure
-        for rows, keep in zip(np.split(order, cuts), small):
-            if not keep:
-                continue
-            means = voxel_reduce(sub[rows], voxel)[:, :dims]
-            centre, radius = round_fit(means, self.params.max_object_size)
-            radius += 0.5 * voxel
-            if 2.0 * radius <= self.params.max_object_size:
-                objects.append((centre, radius, means))
-                members.append(finite[rows])
-        return objects, members
+        extent = (np.maximum.reduceat(ordered, starts, axis=0) -
+                  np.minimum.reduceat(ordered, starts, axis=0)).max(axis=1)
+        ends = np.r_[cuts, len(ordered)]
+        centres, radii = round_fits(ordered[:, :dims], starts, largest)
+        radii += 0.5 * voxel
+        # the rest is structure
+        keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest))
+        # each cloud row's object: row -> voxel -> group -> object
+        obj_of_group = np.full(len(starts), -1, dtype=np.int64)
+        obj_of_group[keep] = np.arange(len(keep))
+        group_of_mean = np.empty(len(means), dtype=np.int64)
+        group_of_mean[order] = np.repeat(np.arange(len(starts)), ends - starts)
+        rows[finite] = obj_of_group[group_of_mean[inverse]]
+        return _Objects(centres[keep], radii[keep],
+                        [ordered[starts[g]:ends[g], :dims] for g in keep], rows)
 
-    def _associate(self, objects, t: float, dims: int) -> List[Optional[Track]]:
-        """Match objects to tracks (nearest first, gated); start tracks for the rest."""
+    def _predict(self, t: float) -> None:
+        """Move every track's filter on to ``t`` (constant velocity)."""
+        dt = np.maximum(t - self.stamp, 0.0)[:, None]
+        q = ACCELERATION_NOISE
+        self.x = self.x + dt * self.v
+        self.p00 = self.p00 + 2.0 * dt * self.p01 + dt * dt * self.p11 + q * dt ** 3 / 3.0
+        self.p01 = self.p01 + dt * self.p11 + q * dt * dt / 2.0
+        self.p11 = self.p11 + q * dt
+        self.stamp = np.maximum(self.stamp, t)
+
+    def _keep(self, rows: np.ndarray) -> None:
+        """Keep only the tracks ``rows`` (an index array), in that order."""
+        for name in ('ids', 'x', 'v', 'p00', 'p01', 'p11', 'radius', 'born', 'seen',
+                     'stamp'):
+            setattr(self, name, getattr(self, name)[rows])
+        self.history = [self.history[i] for i in rows]
+
+    def _associate(self, objects: _Objects, t: float, dims: int) -> np.ndarray:
+        """
+        Match objects to tracks (nearest first, gated), correct those, start tracks for the rest.
+
+        :return: (O,) each object's track row.
+        """
         p = self.params
-        for tr in self.tracks:
-            tr.predict(t)
-        self.tracks = [tr for tr in self.tracks if t - tr.seen <= p.forget_s]
-        matched: List[Optional[Track]] = [None] * len(objects)
-        if objects and self.tracks:
+        self._predict(t)
+        alive = np.flatnonzero(t - self.seen <= p.forget_s)
+        if len(alive) < len(self.ids):
+            self._keep(alive)
+        matched = np.full(len(objects), -1, dtype=np.int64)
+        if len(objects) and len(self.ids):
             # every object against every track at once; nearest pairs first within the gate
-            centres = np.array([o[0] for o in objects])                    # (O, D)
-            radii = np.array([o[1] for o in objects])
-            where = np.array([tr.position for tr in self.tracks])           # (N, D)
-            ages = np.array([max(t - tr.seen, 0.1) for tr in self.tracks])
-            sizes = np.array([tr.radius for tr in self.tracks])
-            d = np.sqrt(((centres[:, None, :] - where[None, :, :]) ** 2).sum(axis=2))
-            gate = p.max_speed * ages[None, :] + \
-                0.5 * np.maximum(radii[:, None], sizes[None, :])
+            d = np.sqrt(((objects.centres[:, None, :] - self.x[None, :, :]) ** 2).sum(axis=2))
+            gate = p.max_speed * np.maximum(t - self.seen, 0.1)[None, :] + \
+                0.5 * np.maximum(objects.radii[:, None], self.radius[None, :])
             ii, jj = np.nonzero(d <= gate)
             used = set()
             for k in np.argsort(d[ii, jj], kind='stable'):
                 i, j = int(ii[k]), int(jj[k])
-                if matched[i] is None and j not in used:
-                    matched[i] = self.tracks[j]
+                if matched[i] < 0 and j not in used:
+                    matched[i] = j
                     used.add(j)
-        for i, (centre, radius, means) in enumerate(objects):
-            tr = matched[i]
-            if tr is None:
-                x = np.zeros((dims, 2))
-                x[:, 0] = centre
-                cov = np.zeros((dims, 2, 2))
-                cov[:, 0, 0] = MEASUREMENT_STD ** 2
-                cov[:, 1, 1] = p.max_speed ** 2
-                self.tracks.append(Track(self._next, x, cov, radius, t, t, [(t, radius)],
-                                         [(t, means)]))
-                self._next += 1
-            else:
-                tr.correct(centre, radius, t)
-                tr.radii = [(s, r) for s, r in tr.radii if s >= t - p.confirm_s]
-                tr.shapes = [(s, m) for s, m in tr.shapes if s >= t - 2.0 * p.confirm_s]
-                tr.shapes.append((t, means))
+        hit = np.flatnonzero(matched >= 0)
+        if len(hit):
+            j = matched[hit]
+            r = MEASUREMENT_STD ** 2
+            s = self.p00[j] + r
+            k0, k1 = self.p00[j] / s, self.p01[j] / s
+            innovation = objects.centres[hit] - self.x[j]
+            self.x[j] += k0 * innovation
+            self.v[j] += k1 * innovation
+            self.p11[j] -= k1 * self.p01[j]
+            self.p01[j] -= k0 * self.p01[j]
+            self.p00[j] -= k0 * self.p00[j]
+            self.radius[j] = objects.radii[hit]
+            self.seen[j] = t
+            for i, row in zip(hit, j):
+                h = self.history[row]
+                while h.radii and h.radii[0][0] < t - p.confirm_s:
+                    h.radii.popleft()
+                h.radii.append((t, float(objects.radii[i])))
+                if t - h.shapes[-1][0] >= SHAPE_KEEP_S - 1e-9:
+                    if h.shapes[0][0] < t - 2.0 * p.confirm_s:
+                        h.shapes = [(s_, m) for s_, m in h.shapes
+                                    if s_ >= t - 2.0 * p.confirm_s]
+                    h.shapes.append((t, objects.means[i]))
+        new = np.flatnonzero(matched < 0)
+        if len(new):
+            n, first = len(new), len(self.ids)
+            self.ids = np.r_[self.ids, self._next + np.arange(n)]
+            self._next += n
+            self.x = np.concatenate([self.x, objects.centres[new]])
+            self.v = np.concatenate([self.v, np.zeros((n, dims))])
+            self.p00 = np.concatenate([self.p00, np.full((n, dims), MEASUREMENT_STD ** 2)])
+            self.p01 = np.concatenate([self.p01, np.zeros((n, dims))])
+            self.p11 = np.concatenate([self.p11, np.full((n, dims), p.max_speed ** 2)])
+            self.radius = np.r_[self.radius, objects.radii[new]]
+            self.born = np.r_[self.born, np.full(n, t)]
+            self.seen = np.r_[self.seen, np.full(n, t)]
+            self.stamp = np.r_[self.stamp, np.full(n, t)]
+            self.history += [_History(deque([(t, float(objects.radii[i]))]),
+                                      [(t, objects.means[i])]) for i in new]
+            matched[new] = first + np.arange(n)
         return matched
 
-    def _movers(self, objects, members, matched, dims: int, height: float, t: float):
-        """Return the matched tracks that move: (Movers, the cloud rows that are theirs)."""
-        centres, velocities, radii, rows = [], [], [], []
-        for (centre, radius, _), idx, tr in zip(objects, members, matched):
-            if tr is None or not self._is_moving(tr, t):
-                continue
-            c = np.full(3, float(height))
-            v = np.zeros(3)
-            c[:dims] = tr.position
-            v[:dims] = tr.velocity
-            centres.append(c)
-            velocities.append(v)
-            radii.append(radius)
-            rows.append(idx)
-        if not centres:
-            return NO_MOVERS, np.zeros(0, dtype=np.int64)
-        return (Movers(np.array(centres), np.array(velocities), np.array(radii), t),
-                np.concatenate(rows))
+    def _moving(self, matched: np.ndarray, means: List[np.ndarray], t: float) -> np.ndarray:
+        """
+        Tell which of the objects (their track rows ``matched``) move: (O,) bool.
 
-    def _is_moving(self, tr: Track, t: float) -> bool:
+        A track followed for ``confirm_s`` whose speed is at least ``min_speed`` and twice
+        its standard deviation is a candidate; a candidate moves when its size held and its
+        points moved (:meth:`_is_moving`).
+        """
         p = self.params
-        if t - tr.born < p.confirm_s:
-            return False
-        sizes = np.array([r for _, r in tr.radii])
-        if len(sizes) and (sizes.max() - sizes.min()) > SIZE_CHANGE * max(sizes.max(), 1e-6):
-            return False
-        speed = float(np.linalg.norm(tr.velocity))
-        if speed < p.min_speed or speed < 2.0 * tr.speed_std:
-            return False
-        if tr.shape_checked is None or t - tr.shape_checked[0] >= SHAPE_CHECK_S:
-            tr.shape_checked = (t, self._shape_moved(tr, speed))
-        return tr.shape_checked[1]
+        speed = np.sqrt((self.v[matched] ** 2).sum(axis=1))
+        std = np.sqrt(np.maximum(self.p11[matched].max(axis=1, initial=0.0), 0.0))
+        moving = (t - self.born[matched] >= p.confirm_s) & (speed >= p.min_speed) & \
+            (speed >= 2.0 * std)
+        for i in np.flatnonzero(moving):
+            moving[i] = self._is_moving(int(matched[i]), t, means[i])
+        return moving
 
-    def _shape_moved(self, tr: Track, speed: float) -> bool:
+    def _is_moving(self, j: int, t: float, now: np.ndarray) -> bool:
+        """
+        Tell whether the candidate track row ``j`` kept its size and its points moved.
+
+        :param now: the voxel means of its object in this cloud.
+        """
+        h = self.history[j]
+        sizes = [r for _, r in h.radii]
+        if sizes and (max(sizes) - min(sizes)) > SIZE_CHANGE * max(max(sizes), 1e-6):
+            return False
+        if h.shape_checked is None or t - h.shape_checked[0] >= SHAPE_CHECK_S:
+            h.shape_checked = (t, self._shape_moved(h, now, t, self.v[j]))
+        return h.shape_checked[1]
+
+    def _shape_moved(self, h: _History, now: np.ndarray, t_now: float,
+                     velocity: np.ndarray) -> bool:
         """
         Tell whether the object's points moved as its track says, not only its centroid.
 
         A static object coming into view, or seen from another side, has a centroid that
-        wanders while its surface stays where it was.  The points now are compared with
-        those of at least ``confirm_s`` ago, as they were and moved by the track's
+        wanders while its surface stays where it was.  The points ``now`` are compared
+        with those of at least ``confirm_s`` ago, as they were and moved by the track's
         velocity over the time between: the object moves when the moved ones fit better,
         the median distance from each point now to its nearest old one and from each old
         one to its nearest now both smaller.  A static surface fits itself best unmoved
         (the part of it seen both times); a moving one fits where it went.
         """
-        t_now, now = tr.shapes[-1]
-        old = [(s, m) for s, m in tr.shapes if s <= t_now - self.params.confirm_s + 1e-9]
+        old = [(s, m) for s, m in h.shapes if s <= t_now - self.params.confirm_s + 1e-9]
         if not old or not len(now):
             return False
         t_old, then = old[0]
-        shifted = then + tr.velocity[None, :] * (t_now - t_old)
+        shift = velocity * (t_now - t_old)
         # both ways: what came into view meanwhile has no old point near, what left it no
-        # new one; a static object's remaining part fits either way unmoved
-        if not _fits_better(cKDTree(then).query(now)[0], cKDTree(shifted).query(now)[0]):
+        # new one; a static object's remaining part fits either way unmoved.  The old
+        # points moved by the shift are the old tree asked at now - shift.
+        n = len(now)
+        d = cKDTree(then).query(np.concatenate([now, now - shift[None, :]]))[0]
+        if not _fits_better(d[:n], d[n:]):
             return False
-        tree_now = cKDTree(now)
-        return _fits_better(tree_now.query(then)[0], tree_now.query(shifted)[0])
+        d = cKDTree(now).query(np.concatenate([then, then + shift[None, :]]))[0]
+        return _fits_better(d[:len(then)], d[len(then):])
 
 
 def _fits_better(still: np.ndarray, moved: np.ndarray) -> bool:
-    """Tell whether nearest-point distances ``moved`` beat ``still`` by ``MIN_GAIN``."""
-    return float(np.median(moved)) + MIN_GAIN < float(np.median(still))
+    """Tell whether nearest-point distances ``moved`` beat ``still`` by ``MIN_GAIN`` (medians)."""
+    n = len(still)
+    both = np.sort(np.stack([still, moved]), axis=1)
+    median = 0.5 * (both[:, (n - 1) // 2] + both[:, n // 2])
+    return float(median[1]) + MIN_GAIN < float(median[0])

@@ -70,6 +70,12 @@ def _print_step(result: Dict) -> None:
               f'median {r["median_ms"]:8.2f} ms  p99 {r["p99_ms"]:8.2f} ms  '
               f'reference {r["reference_median_ms"]} ms  speed-up {r["speedup"]}  '
               f'same command {r["same_command"]}')
+    for r in result['moving']:
+        print(f'{r["medium"]:5s} {r["movers"]} moving objects ({r["tracked_mean"]} tracked): '
+              f'cycle median {r["cycle_median_ms"]} ms against {r["untracked_cycle_median_ms"]}'
+              f' ms untracked (+{r["extra_cycle_ms"]} ms); with the ingest (tracks, obstacle '
+              f'set) {r["total_median_ms"]} against {r["untracked_total_median_ms"]} ms '
+              f'(+{r["extra_total_ms"]} ms)')
     print('memory:', result['memory'])
 
 

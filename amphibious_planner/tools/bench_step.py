@@ -10,6 +10,13 @@ the fast window's on the same states); on identical inputs (the reduced points) 
 choose the same command as the fast window with exact clearance.  Peak memory of one step at
 100 000 points is measured with tracemalloc.  Everything runs in this one process on one
 core (numpy and the KD-tree are single-threaded here).
+
+Moving obstacles (``moving``): 8 objects crossing around the robot within 1.4 m of it, in a
+scene of 1 000 static points farther out; the planner with ``tracking.enabled`` (the 8
+tracked, taken out of the static cloud and tested at each rollout point's time) against the
+same planner without tracking on the same clouds, cycle by cycle in turn, after 3 s in
+which the tracks are confirmed; each cloud taken as the node takes it (its obstacle set and
+tracks built on arrival, then the control cycle), both parts timed.
 """
 
 from dataclasses import replace
@@ -65,6 +72,97 @@ def make_scene(n_points: int, medium: str, seed: int) -> np.ndarray:
             u = rng.normal(size=(n, 3))
             parts.append(c + r * u / np.linalg.norm(u, axis=1, keepdims=True))
     return np.concatenate(parts)
+
+
+#: The moving configuration: objects, their ring's radius (m), speeds (m/s) per medium.
+MOVERS = 8
+MOVER_RING_M = 1.2
+MOVER_SPEED = {'land': 0.08, 'water': 0.15}
+#: Cycles before the timed ones (tracks are confirmed after ``tracking.confirm_s``), and timed.
+MOVING_WARM_CYCLES, MOVING_TIMED_CYCLES = 30, 50
+
+
+def mover_scene(medium: str, seed: int):
+    """
+    Return (static cloud (N, 3), cloud of the movers at time t: a function of t).
+
+    The static part is :func:`make_scene` spread out to 2.2 m and more from the robot;
+    the movers are posts of 0.2 m radius (land) or balls (water) on a ring of
+    :data:`MOVER_RING_M`, each crossing the robot's surroundings along the ring's tangent.
+    """
+    rng = np.random.default_rng(seed)
+    static = 1.8 * make_scene(1_000, medium, seed)
+    ang = np.linspace(0.0, 2.0 * np.pi, MOVERS, endpoint=False) + rng.uniform(0, 0.5)
+    z = np.zeros(MOVERS) if medium == 'land' else rng.uniform(-0.5, 0.5, MOVERS)
+    c0 = np.stack([MOVER_RING_M * np.cos(ang), MOVER_RING_M * np.sin(ang), z], axis=1)
+    v = MOVER_SPEED[medium] * np.stack([-np.sin(ang), np.cos(ang), np.zeros(MOVERS)], axis=1)
+    radius = 0.2
+    if medium == 'land':
+        a = np.linspace(0.0, 2.0 * np.pi, 40, endpoint=False)
+        shape = np.concatenate([np.stack([radius * np.cos(a), radius * np.sin(a),
+                                          np.full(40, h)], axis=1) for h in (-0.1, 0.1)])
+    else:
+        u = rng.normal(size=(80, 3))
+        shape = radius * u / np.linalg.norm(u, axis=1, keepdims=True)
+
+    def movers(t: float) -> np.ndarray:
+        return ((c0 + v * t)[:, None, :] + shape[None, :, :]).reshape(-1, 3)
+    return static, movers
+
+
+def run_moving(reps: int, quiet: bool) -> List[Dict]:
+    """
+    Time the moving configuration (module docstring): a row per medium.
+
+    Each cloud is taken as the planner node takes it: the obstacle set (and with tracking
+    the tracks) built when it arrives (``ingest``, :meth:`HybridPlanner.prepare_obstacles`),
+    then the control cycle (``cycle``, the node's ``cycle_ms``); ``total`` is both.
+    """
+    values = shipped_section('planner')
+    limits = medium_limits(shipped_section('dynamics_server'))
+    rows = []
+    for mi, medium in enumerate(('land', 'water')):
+        progress(mi, 2, f'{medium} {MOVERS} moving objects', quiet)
+        times = {(enabled, part): [] for enabled in (True, False)
+                 for part in ('ingest', 'cycle', 'total')}
+        tracked = []
+        for r in range(reps):
+            static, movers = mover_scene(medium, seed=200 + r)
+            planners = {}
+            for enabled in (True, False):
+                cfg = planner_config(dict(values, **{'tracking.enabled': enabled}))
+                planners[enabled] = HybridPlanner(cfg)
+                planners[enabled].set_goal(np.array([6.0 * np.cos(r), 6.0 * np.sin(r),
+                                                     0.0 if medium == 'land' else -0.5]))
+            state = RobotState(np.zeros(3), float(r), 0.05)
+            period = planners[True].config.control_period
+            for c in range(MOVING_WARM_CYCLES + MOVING_TIMED_CYCLES):
+                t = c * period
+                cloud = np.concatenate([static, movers(t)])
+                for enabled in ((True, False) if c % 2 else (False, True)):
+                    planner = planners[enabled]
+                    t0 = time.perf_counter()
+                    planner.prepare_obstacles(cloud, state.position, medium, limits[medium], t)
+                    t1 = time.perf_counter()
+                    result = planner.plan(state, cloud, medium, limits[medium], t)
+                    t2 = time.perf_counter()
+                    if c >= MOVING_WARM_CYCLES:
+                        for part, ms in (('ingest', t1 - t0), ('cycle', t2 - t1),
+                                         ('total', t2 - t0)):
+                            times[enabled, part].append(1e3 * ms)
+                        if enabled:
+                            tracked.append(len(result.movers))
+        row = {'medium': medium, 'movers': MOVERS,
+               'tracked_mean': round(float(np.mean(tracked)), 2),
+               'cycles': len(tracked)}
+        for part in ('cycle', 'ingest', 'total'):
+            on, off = np.median(times[True, part]), np.median(times[False, part])
+            row[f'{part}_median_ms'] = round(float(on), 3)
+            row[f'untracked_{part}_median_ms'] = round(float(off), 3)
+            row[f'extra_{part}_ms'] = round(float(on - off), 3)
+        rows.append(row)
+    progress(2, 2, 'done', quiet)
+    return rows
 
 
 def _stats(ms: List[float]) -> Dict[str, float]:
@@ -170,10 +268,12 @@ def run_step(quick: bool, reps: Optional[int], quiet: bool) -> Dict:
         memory[f'{medium}_peak_mb_100k_points'] = round(peak / 2 ** 20, 2)
     memory['process_max_rss_mb'] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss /
                                          1024.0, 1)
-    return {'step': rows, 'memory': memory, 'figures': figures(rows)}
+    moving = run_moving(1 if quick else 3, quiet)
+    return {'step': rows, 'moving': moving, 'memory': memory,
+            'figures': figures(rows, moving)}
 
 
-def figures(rows: List[Dict]) -> Dict:
+def figures(rows: List[Dict], moving: List[Dict]) -> Dict:
     """Read the target figures off the measured rows."""
     def find(medium, n, k):
         return next((r for r in rows if r['medium'] == medium and r['points'] == n and
@@ -190,6 +290,9 @@ def figures(rows: List[Dict]) -> Dict:
         r = find(medium, 10_000, 2000)
         out[f'{medium}_median_ms_2000_rollouts_3s'] = r and r['median_ms']
     out['all_same_command'] = all(r['same_command'] in (True, None) for r in rows)
+    for r in moving:
+        out[f'{r["medium"]}_extra_cycle_ms_{r["movers"]}_moving'] = r['extra_cycle_ms']
+        out[f'{r["medium"]}_extra_total_ms_{r["movers"]}_moving'] = r['extra_total_ms']
     return out
 
 
@@ -198,6 +301,7 @@ def write_step_outputs(result: Dict, out: str) -> List[str]:
     os.makedirs(out, exist_ok=True)
     rows = result['step']
     csv_path = write_csv(rows, os.path.join(out, 'step.csv'))
+    moving_csv = write_csv(result['moving'], os.path.join(out, 'step_moving.csv'))
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -223,4 +327,4 @@ def write_step_outputs(result: Dict, out: str) -> List[str]:
     png = os.path.join(out, 'step.png')
     fig.savefig(png, dpi=110)
     plt.close(fig)
-    return [csv_path, png]
+    return [csv_path, moving_csv, png]
