@@ -121,8 +121,10 @@
       # Floor heights are remembered this long, s. [0 .. 3600]
       floor_memory_s: 60.0
     tracking:
-      # Follow the small objects of the clouds over cycles, estimate their velocity, and keep every rollout clear of where each moving one will be at that rollout point's time (core/tracking.py); false = a static world, as the paper.  Off by default: with a lidar and a sonar it does not yet pay (docs/benchmarks.md, "The moving family") and costs 2-5 ms a cycle among many small objects; with a perception stack that sees objects whole it does.
-      enabled: false
+      # Follow the small objects of the clouds over cycles, estimate their velocity, and keep every rollout clear of where each moving one will be at that rollout point's time (core/tracking.py), under water (and on land with tracking.on_land); false = a static world, as the paper.
+      enabled: true
+      # Track and predict on land too.  Off by default: with a 2-D lidar a post is seen from one side and, while the fish turns on the spot, from ever other sides, so prediction confirms movers late and costs goals on land (docs/benchmarks.md, "The moving family"); with a perception stack that sees objects whole it pays there too.
+      on_land: false
       # Objects wider than this are structure (walls, shores, forests), never tracked, m. [0.05 .. 20]
       max_object_size: 1.5
       # A tracked object moves when its estimated speed is at least this (and twice its uncertainty), m/s. [0 .. 10]
@@ -133,8 +135,12 @@
       confirm_s: 1.0
       # A track not seen for this long is dropped, s. [0 .. 60]
       forget_s: 1.0
+      # A track that was moving when last seen is kept this long unseen, its motion predicted (an object that left the sensor's view, or is hidden, is still there), s. [0 .. 60]
+      coast_s: 5.0
       # Each rollout's end, where the robot could stop, is kept clear of where the moving objects will be for this long after the rollout: it waits out of their way, not in it, s. [0 .. 60]
       hold_s: 5.0
+      # A moving object's hold (tracking.hold_s) lasts at least as long as it needs to cover this much of its way (a slow one takes long to pass): the robot does not wait where a slow object will come through, m. [0 .. 20]
+      hold_distance: 1.0
     # Control loop rate, Hz. [0.5 .. 200] (read only: set at start-up)
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

@@ -20,7 +20,7 @@ obstacles:
 
 
 def tracking_on(params):
-    return dict(params['planner'], **{'tracking.enabled': True})
+    return dict(params['planner'], **{'tracking.enabled': True, 'tracking.on_land': True})
 
 
 def tracker(params):

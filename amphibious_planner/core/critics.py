@@ -227,12 +227,12 @@ class PredictedClearanceCritic(Critic):
     Each mover (:class:`tracking.Movers`) is a disc on land, a ball under water, of its
     radius around c + v t; a rollout point at t = k dt is tested against every mover at
     that same t, and the rollout's end, where the robot could stop, against where they
-    will be over ``hold_s`` more (the whole interval, :meth:`_held`): a rollout that
-    ends in a mover's way is no way to wait for it.
+    will be over their hold (``hold_s``, longer for a slow one: :meth:`_held`): a
+    rollout that ends in a mover's way is no way to wait for it.
 
     :meth:`admit` rejects a rollout that comes within ``margin`` of a mover during the
     rollout (or, inside the margin of one already, closer than the robot is now: it may
-    back away), and one whose end does so within ``hold_s``, unless that would reject
+    back away), and one whose end does so within the hold, unless that would reject
     every rollout clear of the static obstacles too (then the window takes the one whose
     end stays clearest, by :meth:`score`).  When no rollout keeps clear of a mover at all
     (one that comes at the robot), it admits the ones that stay farthest from it: a dodge,
@@ -246,13 +246,14 @@ class PredictedClearanceCritic(Critic):
     name = 'predicted_clearance'
 
     def __init__(self, movers, radius: float, margin: float, cap: float, dt: float,
-                 hold_s: float = 0.0):
+                 hold_s: float = 0.0, hold_distance: float = 0.0):
         self.movers = movers
         self.radius = float(radius)
         self.margin = float(margin)
         self.cap = float(cap)
         self.dt = float(dt)
         self.hold_s = float(hold_s)
+        self.hold_distance = float(hold_distance)
         self._cache: Optional[Tuple[int, np.ndarray, np.ndarray]] = None
 
     def clearance(self, traj: Trajectories) -> Tuple[np.ndarray, np.ndarray]:
@@ -260,7 +261,7 @@ class PredictedClearanceCritic(Critic):
         Return the least clearance from the movers, m: along the rollouts, and held at their end.
 
         :return: ((K,) the least over the rollout's points, each at its own time, (K,) the
-            least at the rollout's end over the ``hold_s`` after it).
+            least at the rollout's end over the hold after it).
         """
         if self._cache is not None and self._cache[0] == id(traj):
             return self._cache[1], self._cache[2]
@@ -271,7 +272,7 @@ class PredictedClearanceCritic(Critic):
         # float32 relative to the robot's start: 0.1 um at 1 m, twice as fast as float64
         cols = [(pos[:, :, k] - origin[k]).astype(np.float32) for k in range(dims)]
         along = self._least(cols, self.movers.centres[:, :dims] - origin)
-        if self.hold_s > 0.0:
+        if self.hold_s > 0.0 or self.hold_distance > 0.0:
             held = self._held(pos[:, -1, :dims], horizon)
         else:
             held = np.full(len(pos), np.inf)
@@ -311,15 +312,19 @@ class PredictedClearanceCritic(Critic):
         """
         Return the least clearance, (K,), of the rollouts' ``ends`` (K, D) after ``horizon``.
 
-        Over the ``hold_s`` after the horizon a mover's centre runs along a segment, from
-        c + v horizon to c + v (horizon + hold_s): the least distance of a resting point
+        Over its hold after the horizon a mover's centre runs along a segment, from
+        c + v horizon to c + v (horizon + hold): the least distance of a resting point
         from it is the point's distance from that segment (exact, where sampling the hold
-        could step over a small mover).
+        could step over a small mover).  The hold is ``hold_s``, or longer for a slow
+        mover: the time it needs to cover ``hold_distance`` (at most :data:`MAX_HOLD_S`).
         """
         m = self.movers
         dims = ends.shape[1]
         a = m.centres[:, :dims] + horizon * m.velocities[:, :dims]          # (N, D)
-        s = self.hold_s * m.velocities[:, :dims]                            # (N, D)
+        speed = np.sqrt((m.velocities[:, :dims] ** 2).sum(axis=1))
+        hold = np.minimum(np.maximum(self.hold_s, self.hold_distance /
+                                     np.maximum(speed, 1e-9)), MAX_HOLD_S)
+        s = hold[:, None] * m.velocities[:, :dims]                          # (N, D)
         rel = ends[:, None, :] - a[None, :, :]                              # (K, N, D)
         ss = (s * s).sum(axis=1)
         along = np.clip((rel * s[None]).sum(axis=2) / np.maximum(ss, 1e-12)[None], 0.0, 1.0)
@@ -358,6 +363,8 @@ class PredictedClearanceCritic(Critic):
         return np.clip(np.minimum(least, held), 0.0, self.cap)
 
 
+#: The longest hold of :class:`PredictedClearanceCritic`, s.
+MAX_HOLD_S = 60.0
 #: When no rollout keeps clear of a mover, those within this of the clearest are admitted, m.
 DODGE_TOLERANCE = 0.01
 

@@ -265,13 +265,14 @@ class HybridPlanner:
         Build the obstacle set of the coming cycles now, when ``cloud`` arrives (at ``t``).
 
         :meth:`plan` uses it when it is given this same array (``is``) and it still covers
-        the crop radius around the robot (:meth:`ObstacleViews.for_cycle`).  With
-        ``tracking.enabled`` the tracks are updated with the cloud first (its time ``t``
-        is needed: without it nothing is built) and the set holds what stands still.
+        the crop radius around the robot (:meth:`ObstacleViews.for_cycle`).  Where
+        objects are tracked (``TrackingParams.active``) the tracks are updated with the
+        cloud first (its time ``t`` is needed: without it nothing is built) and the set
+        holds what stands still.
 
         :return: whether a set was built (not for an unknown medium or a non-finite pose).
         """
-        if self.config.tracking.enabled and medium in ('land', 'water'):
+        if self.config.tracking.active(medium):
             if t is None or not np.isfinite(np.asarray(position, float)).all():
                 return False
             cloud, _ = self._split_moving(cloud, position, medium == 'land', limits, t)
@@ -344,7 +345,7 @@ class HybridPlanner:
         self._last_q = q.copy()
         planar = medium == 'land'
         movers = NO_MOVERS
-        if cfg.tracking.enabled:
+        if cfg.tracking.active(medium):
             cloud, movers = self._split_moving(cloud, q, planar, limits, t)
             movers = movers.at(t)
         obstacles = self.views.for_cycle(cfg, cloud, q, planar, limits)
@@ -430,7 +431,8 @@ class HybridPlanner:
             extra = ((d.distance_weight,
                       PredictedClearanceCritic(movers, cfg.robot_radius, d.safety_margin,
                                                d.clearance_cap, d.rollout_dt,
-                                               cfg.tracking.hold_s)),)
+                                               cfg.tracking.hold_s,
+                                               cfg.tracking.hold_distance)),)
         # A rollout that passes through the target itself needs no bearing score.
         if aim.heading_target is not aim.target:
             arrive = 0.0

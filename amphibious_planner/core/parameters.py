@@ -233,14 +233,17 @@ TERRAIN_SPECS: Tuple[ParamSpec, ...] = (
 )
 
 TRACKING_SPECS: Tuple[ParamSpec, ...] = (
-    ParamSpec('tracking.enabled', False,
+    ParamSpec('tracking.enabled', True,
               'Follow the small objects of the clouds over cycles, estimate their '
               'velocity, and keep every rollout clear of where each moving one will be at '
-              "that rollout point's time (core/tracking.py); false = a static world, as "
-              'the paper.  Off by default: with a lidar and a sonar it does not yet pay '
-              '(docs/benchmarks.md, "The moving family") and costs 2-5 ms a cycle among '
-              'many small objects; with a perception stack that sees objects whole it '
-              'does.', 'bool'),
+              "that rollout point's time (core/tracking.py), under water (and on land "
+              'with tracking.on_land); false = a static world, as the paper.', 'bool'),
+    ParamSpec('tracking.on_land', False,
+              'Track and predict on land too.  Off by default: with a 2-D lidar a post is '
+              'seen from one side and, while the fish turns on the spot, from ever other '
+              'sides, so prediction confirms movers late and costs goals on land '
+              '(docs/benchmarks.md, "The moving family"); with a perception stack that '
+              'sees objects whole it pays there too.', 'bool'),
     _f('tracking.max_object_size', 1.5, 0.05, 20.0,
        'Objects wider than this are structure (walls, shores, forests), never tracked, m.'),
     _f('tracking.min_speed', 0.02, 0.0, 10.0,
@@ -254,10 +257,18 @@ TRACKING_SPECS: Tuple[ParamSpec, ...] = (
        'moving, s.'),
     _f('tracking.forget_s', 1.0, 0.0, 60.0,
        'A track not seen for this long is dropped, s.'),
+    _f('tracking.coast_s', 5.0, 0.0, 60.0,
+       'A track that was moving when last seen is kept this long unseen, its motion '
+       "predicted (an object that left the sensor's view, or is hidden, is still there), "
+       's.'),
     _f('tracking.hold_s', 5.0, 0.0, 60.0,
        "Each rollout's end, where the robot could stop, is kept clear of where the moving "
        'objects will be for this long after the rollout: it waits out of their way, not '
        'in it, s.'),
+    _f('tracking.hold_distance', 1.0, 0.0, 20.0,
+       "A moving object's hold (tracking.hold_s) lasts at least as long as it needs to "
+       'cover this much of its way (a slow one takes long to pass): the robot does not '
+       'wait where a slow object will come through, m.'),
 )
 
 #: Parameters only the offline tools use (``simulate``, ``paper``, ``bench``): the point-robot

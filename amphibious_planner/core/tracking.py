@@ -14,7 +14,8 @@ much, its speed is at least ``tracking.min_speed`` and twice its standard deviat
 its points, not only its centroid, have moved: an object coming into view or seen from
 another side has a centroid that wanders while its surface stays where it was
 (:meth:`ObjectTracker._shape_moved`).  A track unseen for ``tracking.forget_s`` is
-dropped.
+dropped; one that was moving when last seen coasts on, predicted, for
+``tracking.coast_s`` (a forward-looking sonar loses a swimmer that passes beside it).
 
 A moving object is taken out of the static cloud (the obstacle set, the memory and the
 wavefront see only what stands still) and given to the dynamic window as a disc (on land)
@@ -45,6 +46,10 @@ SIZE_CHANGE = 0.25
 SHAPE_CHECK_S = 0.5
 #: A track keeps its object's points for the shape test this often, s.
 SHAPE_KEEP_S = 0.2
+#: An object is tracked only if it fills at least this many voxels: one or two voxels
+#: are stray returns (sonar speckle, the rim of the bottom) that hop between cycles and,
+#: matched to one another, look fast.
+MIN_VOXELS = 3
 #: How much better, m, an object's old points moved by its track must fit its points now
 #: than unmoved for it to count as moving (a lidar's beams falling elsewhere on a static
 #: surface move voxel means by about a centimetre).
@@ -57,12 +62,19 @@ class TrackingParams:
     """See :data:`parameters.TRACKING_SPECS`."""
 
     enabled: bool
+    on_land: bool
     max_object_size: float
     min_speed: float
     max_speed: float
     confirm_s: float
     forget_s: float
+    coast_s: float
     hold_s: float
+    hold_distance: float
+
+    def active(self, medium: str) -> bool:
+        """Tell whether objects are tracked in ``medium`` ('land' or 'water')."""
+        return self.enabled and (medium == 'water' or (medium == 'land' and self.on_land))
 
 
 @dataclass(frozen=True)
@@ -225,6 +237,7 @@ class ObjectTracker:
         self.born = np.zeros(0)
         self.seen = np.zeros(0)
         self.stamp = np.zeros(0)                # the time x and v are for
+        self.moving = np.zeros(0, dtype=bool)   # whether it moved when last seen
         self.history: List[_History] = []
 
     @property
@@ -260,15 +273,22 @@ class ObjectTracker:
                                 centre if len(centre) == 3 else None, reach)
         matched = self._associate(objects, t, dims)
         moving = self._moving(matched, objects.means, t)
+        self.moving[matched] = moving
+        # moving tracks not seen now (out of the sensor's view, hidden) coast on
+        coasting = np.ones(len(self.ids), dtype=bool)
+        coasting[matched] = False
+        coasting = np.flatnonzero(coasting & self.moving)
+        j = np.r_[matched[moving], coasting].astype(np.int64)
         movers = NO_MOVERS
         static = cloud          # without movers the cloud itself (a prepared set knows it)
-        if moving.any():
-            j = matched[moving]
+        if len(j):
             centres = np.full((len(j), 3), float(height))
             velocities = np.zeros((len(j), 3))
             centres[:, :dims] = self.x[j]
             velocities[:, :dims] = self.v[j]
-            movers = Movers(centres, velocities, objects.radii[moving], t)
+            movers = Movers(centres, velocities, np.r_[objects.radii[moving],
+                                                       self.radius[coasting]], t)
+        if moving.any():
             flag = np.r_[moving, False]                 # index -1: a row of no object
             static = np.compress(~flag[objects.rows], pts, axis=0)
         self._recent = [(cloud, static, movers)] + self._recent[:RECENT_CLOUDS - 1]
@@ -309,8 +329,9 @@ class ObjectTracker:
         ends = np.r_[cuts, len(ordered)]
         centres, radii = round_fits(ordered[:, :dims], starts, largest)
         radii += 0.5 * voxel
-        # the rest is structure
-        keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest))
+        # the rest is structure, or too little to tell (a stray return, a speck of bottom)
+        keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest) &
+                              (ends - starts >= MIN_VOXELS))
         # each cloud row's object: row -> voxel -> group -> object
         obj_of_group = np.full(len(starts), -1, dtype=np.int64)
         obj_of_group[keep] = np.arange(len(keep))
@@ -333,7 +354,7 @@ class ObjectTracker:
     def _keep(self, rows: np.ndarray) -> None:
         """Keep only the tracks ``rows`` (an index array), in that order."""
         for name in ('ids', 'x', 'v', 'p00', 'p01', 'p11', 'radius', 'born', 'seen',
-                     'stamp'):
+                     'stamp', 'moving'):
             setattr(self, name, getattr(self, name)[rows])
         self.history = [self.history[i] for i in rows]
 
@@ -345,7 +366,8 @@ class ObjectTracker:
         """
         p = self.params
         self._predict(t)
-        alive = np.flatnonzero(t - self.seen <= p.forget_s)
+        unseen = t - self.seen
+        alive = np.flatnonzero((unseen <= p.forget_s) | (self.moving & (unseen <= p.coast_s)))
         if len(alive) < len(self.ids):
             self._keep(alive)
         matched = np.full(len(objects), -1, dtype=np.int64)
@@ -399,6 +421,7 @@ class ObjectTracker:
             self.born = np.r_[self.born, np.full(n, t)]
             self.seen = np.r_[self.seen, np.full(n, t)]
             self.stamp = np.r_[self.stamp, np.full(n, t)]
+            self.moving = np.r_[self.moving, np.zeros(n, dtype=bool)]
             self.history += [_History(deque([(t, float(objects.radii[i]))]),
                                       [(t, objects.means[i])]) for i in new]
             matched[new] = first + np.arange(n)

@@ -47,9 +47,17 @@ class Mount:
 
 #: The simulated fish's sensors: a lidar on a short mast on the back, 0.19 m above the body's
 #: top (a fish floating at the surface still sees over the beach, and a grazed ground lies
-#: far enough below it to be told from obstacles); the sonar in the nose.
+#: far enough below it to be told from obstacles); the sonar in the nose, pitched down by
+#: SONAR_TILT.
 LIDAR_MOUNT = Mount('lidar_link', (0.12, 0.0, 0.25))
-SONAR_MOUNT = Mount('sonar_link', (0.27, 0.0, 0.0))
+#: Pitch of the sonar below the body's axis, rad (about 10 deg).  The fish swims nose-up by
+#: up to 9 deg while it dives (measured in the plant: the ellipsoid's fluid moment against
+#: a 2 cm righting arm), so a level sonar's 30 deg fan (+-15 deg) looks above the way the
+#: body goes; a swimmer a little below and ahead then stays out of view until it touches.
+#: On the moving family, with prediction under water: the water and shore worlds reach
+#: 16 / 16 tilted, 13 / 16 level (docs/benchmarks.md).
+SONAR_TILT = 0.17
+SONAR_MOUNT = Mount('sonar_link', (0.27, 0.0, 0.0), (0.0, SONAR_TILT, 0.0))
 #: A sonar return closer than this to the water surface is the waterline, not the water
 #: (the land beyond the shore lies at the surface's height), m.
 SURFACE_MARGIN = 0.005

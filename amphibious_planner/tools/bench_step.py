@@ -130,7 +130,8 @@ def run_moving(reps: int, quiet: bool) -> List[Dict]:
             static, movers = mover_scene(medium, seed=200 + r)
             planners = {}
             for enabled in (True, False):
-                cfg = planner_config(dict(values, **{'tracking.enabled': enabled}))
+                cfg = planner_config(dict(values, **{'tracking.enabled': enabled,
+                                                     'tracking.on_land': enabled}))
                 planners[enabled] = HybridPlanner(cfg)
                 planners[enabled].set_goal(np.array([6.0 * np.cos(r), 6.0 * np.sin(r),
                                                      0.0 if medium == 'land' else -0.5]))
