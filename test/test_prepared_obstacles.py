@@ -98,7 +98,7 @@ def test_prepared_set_is_left_when_it_no_longer_covers_the_cycle(params, built):
     p.prepare_obstacles(cloud, np.array([np.nan, 0.0, 0.0]), 'land', limits, 0.8)
     assert p.views.prepared is None
     # with tracking, the cloud's time is needed (its tracks are updated first)
-    p.set_config(replace(cfg, tracking=replace(cfg.tracking, enabled=True)))
+    p.set_config(replace(cfg, tracking=replace(cfg.tracking, enabled=True, on_land=True)))
     p.prepare_obstacles(cloud, np.zeros(3), 'land', limits)
     assert p.views.prepared is None
     p.set_config(replace(cfg, tracking=replace(cfg.tracking, enabled=False)))
