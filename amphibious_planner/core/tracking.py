@@ -95,7 +95,7 @@ class _History:
     """What a track's moving test looks back on (:meth:`ObjectTracker._is_moving`)."""
 
     radii: Deque[Tuple[float, float]]                   # (t, radius)
-    shapes: List[Tuple[float, np.ndarray]]              # (t, voxel means)
+    shapes: Deque[Tuple[float, np.ndarray]]             # (t, voxel means), oldest first
     shape_checked: Optional[Tuple[float, bool]] = None  # (t, its points moved)
 
 
@@ -219,13 +219,9 @@ class ObjectTracker:
         self._next = 0
         self.reset()
 
-    def reset(self) -> None:
-        """Forget every track (a clock jump, a new medium)."""
-        self._dims = 0
+    def reset(self, dims: int = 0) -> None:
+        """Forget every track (a clock jump, a new medium); tracks to come have ``dims``."""
         self._recent: List[Tuple[object, np.ndarray, Movers]] = []
-        self._set_empty(0)
-
-    def _set_empty(self, dims: int) -> None:
         self._dims = dims
         self.ids = np.zeros(0, dtype=np.int64)
         self.x = np.zeros((0, dims))            # position
@@ -267,8 +263,7 @@ class ObjectTracker:
         pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
         dims = 2 if planar else 3
         if dims != self._dims or (len(self.ids) and t < float(self.seen.max())):
-            self.reset()                # the clock went back, or the medium changed
-            self._set_empty(dims)
+            self.reset(dims)            # the clock went back, or the medium changed
         objects = self._objects(pts, voxel, merge, dims, height,
                                 centre if len(centre) == 3 else None, reach)
         matched = self._associate(objects, t, dims)
@@ -403,9 +398,8 @@ class ObjectTracker:
                     h.radii.popleft()
                 h.radii.append((t, float(objects.radii[i])))
                 if t - h.shapes[-1][0] >= SHAPE_KEEP_S - 1e-9:
-                    if h.shapes[0][0] < t - 2.0 * p.confirm_s:
-                        h.shapes = [(s_, m) for s_, m in h.shapes
-                                    if s_ >= t - 2.0 * p.confirm_s]
+                    while h.shapes and h.shapes[0][0] < t - 2.0 * p.confirm_s:
+                        h.shapes.popleft()
                     h.shapes.append((t, objects.means[i]))
         new = np.flatnonzero(matched < 0)
         if len(new):
@@ -423,7 +417,7 @@ class ObjectTracker:
             self.stamp = np.r_[self.stamp, np.full(n, t)]
             self.moving = np.r_[self.moving, np.zeros(n, dtype=bool)]
             self.history += [_History(deque([(t, float(objects.radii[i]))]),
-                                      [(t, objects.means[i])]) for i in new]
+                                      deque([(t, objects.means[i])])) for i in new]
             matched[new] = first + np.arange(n)
         return matched
 
@@ -471,10 +465,9 @@ class ObjectTracker:
         one to its nearest now both smaller.  A static surface fits itself best unmoved
         (the part of it seen both times); a moving one fits where it went.
         """
-        old = [(s, m) for s, m in h.shapes if s <= t_now - self.params.confirm_s + 1e-9]
-        if not old or not len(now):
+        t_old, then = h.shapes[0]                       # the oldest kept
+        if t_old > t_now - self.params.confirm_s + 1e-9 or not len(now):
             return False
-        t_old, then = old[0]
         shift = velocity * (t_now - t_old)
         # both ways: what came into view meanwhile has no old point near, what left it no
         # new one; a static object's remaining part fits either way unmoved.  The old
