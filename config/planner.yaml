@@ -135,7 +135,7 @@
       confirm_s: 1.0
       # A track not seen for this long is dropped, s. [0 .. 60]
       forget_s: 1.0
-      # A track that was moving when last seen is kept this long unseen, its motion predicted (an object that left the sensor's view, or is hidden, is still there), s. [0 .. 60]
+      # A track that was moving when last seen, and for tracking.confirm_s by then, is kept this long unseen, its motion predicted (an object that left the sensor's view, or is hidden, is still there), s. [0 .. 60]
       coast_s: 5.0
       # Each rollout's end, where the robot could stop, is kept clear of where the moving objects will be for this long after the rollout: it waits out of their way, not in it, s. [0 .. 60]
       hold_s: 5.0

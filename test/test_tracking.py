@@ -61,6 +61,55 @@ def test_two_objects_passing_each_other_keep_their_tracks(params):
         assert frame[-0.3][1] > 0.05 and frame[0.3][1] < -0.05
 
 
+def near_side(centre_xy, radius, seen_from=(0.0, 0.0)):
+    """Return the points of a post a lidar at ``seen_from`` sees: the half facing it."""
+    pts = ring(centre_xy, radius)
+    toward = np.asarray(seen_from, float) - np.asarray(centre_xy, float)
+    return pts[(pts[:, :2] - np.asarray(centre_xy, float)) @ toward > 0.0]
+
+
+def test_two_posts_side_by_side_in_one_group_are_two_tracks(params):
+    # two posts walking together, their near sides 0.26 m apart: one group of the
+    # obstacle set's 0.15 m cells, which no single circle fits
+    tr = tracker(params)
+    v = np.array([0.06, 0.0])
+    for k in range(21):
+        t = 0.1 * k
+        a, b = np.array([2.0, -0.33]) + v * t, np.array([2.0, 0.33]) + v * t
+        _, movers = tr.split(np.vstack([near_side(a, 0.2), near_side(b, 0.2)]), 0.05, 0.15,
+                             True, 0.0, t)
+    assert len(movers) == 2, tr.tracks
+    below, above = sorted(movers.centres[:, :2].tolist(), key=lambda c: c[1])
+    np.testing.assert_allclose(below, a, atol=0.03)
+    np.testing.assert_allclose(above, b, atol=0.03)
+    for vel in movers.velocities:
+        assert np.linalg.norm(vel[:2] - v) <= 0.02
+
+
+def test_a_mover_that_leaves_the_view_coasts_on_and_a_glimpse_does_not(params):
+    cfg = planner_config(tracking_on(params)).tracking
+    v = np.array([0.06, -0.05])
+    for seen_for, coasts in ((2.5, True), (cfg.confirm_s + 0.1, False)):
+        tr = tracker(params)
+        moving_at = None
+        k = 0
+        while 0.1 * k <= seen_for + 1e-9:
+            t = 0.1 * k
+            _, movers = tr.split(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0,
+                                 t)
+            if len(movers) and moving_at is None:
+                moving_at = t
+            k += 1
+        assert moving_at is not None and moving_at <= seen_for
+        # then it is out of view: an empty cloud, 3 s on (past forget_s, within coast_s)
+        t = seen_for + 3.0
+        _, movers = tr.split(np.zeros((0, 3)), 0.05, 0.15, True, 0.0, t)
+        assert (len(movers) == 1) == coasts, (seen_for, moving_at, movers)
+        if coasts:
+            np.testing.assert_allclose(movers.centres[0, :2], np.array([1.0, 1.0]) + v * t,
+                                       atol=0.05)
+
+
 def test_a_static_object_coming_into_view_never_moves(params):
     # the ideal sensor's 3 m range: as the robot drives along a short wall, more of it
     # enters the range and the mean of what is seen runs along it (a flat face: no circle

@@ -258,9 +258,9 @@ TRACKING_SPECS: Tuple[ParamSpec, ...] = (
     _f('tracking.forget_s', 1.0, 0.0, 60.0,
        'A track not seen for this long is dropped, s.'),
     _f('tracking.coast_s', 5.0, 0.0, 60.0,
-       'A track that was moving when last seen is kept this long unseen, its motion '
-       "predicted (an object that left the sensor's view, or is hidden, is still there), "
-       's.'),
+       'A track that was moving when last seen, and for tracking.confirm_s by then, is '
+       "kept this long unseen, its motion predicted (an object that left the sensor's "
+       'view, or is hidden, is still there), s.'),
     _f('tracking.hold_s', 5.0, 0.0, 60.0,
        "Each rollout's end, where the robot could stop, is kept clear of where the moving "
        'objects will be for this long after the rollout: it waits out of their way, not '

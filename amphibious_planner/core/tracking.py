@@ -3,10 +3,12 @@ Moving obstacles: objects tracked over cycles, their velocity estimated, their p
 
 Each cycle the current cloud (before the memory adds to it), within reach of the robot, is
 reduced to voxel means and grouped into objects as the obstacle set groups (connected
-cells of ``apf.obstacle_merge_distance``), each
-placed by a circle or sphere fitted to what is seen of it (:func:`round_fit`); an
-object no wider than ``tracking.max_object_size`` is a candidate (a wall, a shore or a
-forest is structure).  Candidates are matched to tracks by their centroids, nearest first
+cells of ``apf.obstacle_merge_distance``), each placed by a circle or sphere fitted to
+what is seen of it (:func:`round_fit`).  A group whose points bend but fit no circle or
+sphere (:data:`FIT_RESIDUAL`) is two objects side by side, cut in two and each fitted
+again (:func:`_split_pairs`), or, fitting none still, structure.  An object no wider than
+``tracking.max_object_size`` is a candidate (a wall, a shore or a forest is structure).
+Candidates are matched to tracks by their centroids, nearest first
 within a gate (``tracking.max_speed`` over the time since the track was seen, plus the
 object's size), and each track runs a constant-velocity Kalman filter per axis.  A track
 is *moving* once it has been followed for ``tracking.confirm_s`` without its size changing
@@ -14,8 +16,9 @@ much, its speed is at least ``tracking.min_speed`` and twice its standard deviat
 its points, not only its centroid, have moved: an object coming into view or seen from
 another side has a centroid that wanders while its surface stays where it was
 (:meth:`ObjectTracker._shape_moved`).  A track unseen for ``tracking.forget_s`` is
-dropped; one that was moving when last seen coasts on, predicted, for
-``tracking.coast_s`` (a forward-looking sonar loses a swimmer that passes beside it).
+dropped; one that was moving when last seen, and for ``confirm_s`` by then, coasts on,
+predicted, for ``tracking.coast_s`` (a forward-looking sonar loses a swimmer that passes
+beside it).
 
 A moving object is taken out of the static cloud (the obstacle set, the memory and the
 wavefront see only what stands still) and given to the dynamic window as a disc (on land)
@@ -50,6 +53,11 @@ SHAPE_KEEP_S = 0.2
 #: are stray returns (sonar speckle, the rim of the bottom) that hop between cycles and,
 #: matched to one another, look fast.
 MIN_VOXELS = 3
+#: An object whose points lie farther than this (RMS) from the circle or sphere fitted to
+#: them is not one round object: two side by side (cut in two, each fitted again), or
+#: structure.  The near side of a post seen by the lidar fits within 1 cm, a sonar's cap
+#: of a ball within 2 cm; two posts 0.25 m apart in one group 2-14 cm.
+FIT_RESIDUAL = 0.025
 #: How much better, m, an object's old points moved by its track must fit its points now
 #: than unmoved for it to count as moving (a lidar's beams falling elsewhere on a static
 #: surface move voxel means by about a centimetre).
@@ -143,8 +151,8 @@ def round_fit(points: np.ndarray, largest: float) -> Tuple[np.ndarray, float]:
     face, a few points, or a radius above ``largest`` / 2 or below their own spread) the
     centre is their mean and the radius their largest distance from it.
     """
-    centres, radii = round_fits(np.asarray(points, dtype=float), np.zeros(1, np.int64),
-                                largest)
+    centres, radii, _ = round_fits(np.asarray(points, dtype=float), np.zeros(1, np.int64),
+                                   largest)
     return centres[0], float(radii[0])
 
 
@@ -155,9 +163,11 @@ FLAT = 1e-9
 
 
 def round_fits(points: np.ndarray, starts: np.ndarray,
-               largest: float) -> Tuple[np.ndarray, np.ndarray]:
+               largest: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    :func:`round_fit` of many objects at once: (centres (G, D), radii (G,)).
+    :func:`round_fit` of many objects at once: (centres (G, D), radii (G,), bent (G,)).
+
+    ``bent``: the points bend (neither flat nor too few): a circle or sphere was tried.
 
     :param points: (M, D), the objects' points one after the other.
     :param starts: (G,) where each object's points begin in ``points`` (increasing).
@@ -188,7 +198,70 @@ def round_fits(points: np.ndarray, starts: np.ndarray,
         rows = np.flatnonzero(fit)[ok]
         centres[rows] += c[ok]
         radii[rows] = radius[ok]
-    return centres, radii
+    return centres, radii, fit
+
+
+def fit_residuals(points: np.ndarray, starts: np.ndarray, centres: np.ndarray,
+                  radii: np.ndarray) -> np.ndarray:
+    """
+    Return how far, RMS, each object's points lie from its circle or sphere, (G,) m.
+
+    Arguments as :func:`round_fits` and what it returned.
+    """
+    n = np.diff(np.r_[starts, len(points)])
+    gap = points - np.repeat(centres, n, axis=0)
+    d = np.sqrt((gap * gap).sum(axis=1)) - np.repeat(radii, n)
+    return np.sqrt(np.add.reduceat(d * d, starts) / n)
+
+
+def _fitted_groups(means: np.ndarray, labels: np.ndarray, dims: int, largest: float):
+    """
+    Sort the voxel means by group and fit each.
+
+    :return: (order, starts, ends, centres, radii, extent, bad): ``means[order]`` has
+        each group's means together, from ``starts`` to ``ends``; ``extent`` its largest
+        side, m; ``bad`` it bends but fits no circle or sphere (:data:`FIT_RESIDUAL`).
+    """
+    order = np.argsort(labels, kind='stable')
+    cuts = np.flatnonzero(np.diff(labels[order])) + 1
+    starts, ends = np.r_[0, cuts], np.r_[cuts, len(order)]
+    centres, radii, bent = round_fits(means[order, :dims], starts, largest)
+    extent = (np.maximum.reduceat(means[order], starts, axis=0) -
+              np.minimum.reduceat(means[order], starts, axis=0)).max(axis=1)
+    # what bends but is not round: two objects in one group (two at most: no wider than
+    # two of the largest), or structure
+    bad = bent & (extent <= 2.0 * largest) & \
+        (fit_residuals(means[order, :dims], starts, centres, radii) > FIT_RESIDUAL)
+    return order, starts, ends, centres, radii, extent, bad
+
+
+#: Rounds of :func:`_split_pairs`'s two-means.
+SPLIT_ROUNDS = 5
+
+
+def _split_pairs(points: np.ndarray, labels: np.ndarray, order: np.ndarray,
+                 starts: np.ndarray, ends: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """
+    Return ``labels`` with each of ``groups`` cut in two (two-means on its points).
+
+    The two seeds are the point farthest from the group's mean and the point farthest
+    from that one: the near arcs of two posts, or two swimmers' caps, side by side.
+    """
+    labels = labels.copy()
+    top = int(labels.max()) + 1
+    for g in groups:
+        rows = order[starts[g]:ends[g]]
+        p = points[rows]
+        a = p[np.argmax(((p - p.mean(axis=0)) ** 2).sum(axis=1))]
+        b = p[np.argmax(((p - a) ** 2).sum(axis=1))]
+        for _ in range(SPLIT_ROUNDS):
+            second = ((p - b) ** 2).sum(axis=1) < ((p - a) ** 2).sum(axis=1)
+            if second.all() or not second.any():
+                break
+            a, b = p[~second].mean(axis=0), p[second].mean(axis=0)
+        labels[rows[second]] = top
+        top += 1
+    return labels
 
 
 @dataclass(frozen=True)
@@ -234,6 +307,7 @@ class ObjectTracker:
         self.seen = np.zeros(0)
         self.stamp = np.zeros(0)                # the time x and v are for
         self.moving = np.zeros(0, dtype=bool)   # whether it moved when last seen
+        self.moving_since = np.zeros(0)         # since when it has moved, NaN: it does not
         self.history: List[_History] = []
 
     @property
@@ -269,10 +343,13 @@ class ObjectTracker:
         matched = self._associate(objects, t, dims)
         moving = self._moving(matched, objects.means, t)
         self.moving[matched] = moving
+        since = self.moving_since[matched]
+        self.moving_since[matched] = np.where(moving, np.where(np.isnan(since), t, since),
+                                              np.nan)
         # moving tracks not seen now (out of the sensor's view, hidden) coast on
         coasting = np.ones(len(self.ids), dtype=bool)
         coasting[matched] = False
-        coasting = np.flatnonzero(coasting & self.moving)
+        coasting = np.flatnonzero(coasting & self._coasts())
         j = np.r_[matched[moving], coasting].astype(np.int64)
         movers = NO_MOVERS
         static = cloud          # without movers the cloud itself (a prepared set knows it)
@@ -314,19 +391,21 @@ class ObjectTracker:
             sub[:, 2] = height
         means, inverse = voxel_means(sub, voxel)
         labels = group_obstacles(means, merge)
-        order = np.argsort(labels, kind='stable')
-        cuts = np.flatnonzero(np.diff(labels[order])) + 1
-        starts = np.r_[0, cuts]
-        ordered = means[order]
         largest = self.params.max_object_size
-        extent = (np.maximum.reduceat(ordered, starts, axis=0) -
-                  np.minimum.reduceat(ordered, starts, axis=0)).max(axis=1)
-        ends = np.r_[cuts, len(ordered)]
-        centres, radii = round_fits(ordered[:, :dims], starts, largest)
+        order, starts, ends, centres, radii, extent, bad = _fitted_groups(means, labels, dims,
+                                                                          largest)
+        split = bad & (ends - starts >= 2 * MIN_VOXELS)
+        if split.any():
+            # two objects side by side (a post passing another) in one group: cut in two
+            labels = _split_pairs(means[:, :dims], labels, order, starts, ends,
+                                  np.flatnonzero(split))
+            order, starts, ends, centres, radii, extent, bad = _fitted_groups(
+                means, labels, dims, largest)
+        ordered = means[order]
         radii += 0.5 * voxel
         # the rest is structure, or too little to tell (a stray return, a speck of bottom)
         keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest) &
-                              (ends - starts >= MIN_VOXELS))
+                              (ends - starts >= MIN_VOXELS) & ~bad)
         # each cloud row's object: row -> voxel -> group -> object
         obj_of_group = np.full(len(starts), -1, dtype=np.int64)
         obj_of_group[keep] = np.arange(len(keep))
@@ -335,6 +414,18 @@ class ObjectTracker:
         rows[finite] = obj_of_group[group_of_mean[inverse]]
         return _Objects(centres[keep], radii[keep],
                         [ordered[starts[g]:ends[g], :dims] for g in keep], rows)
+
+    def _coasts(self) -> np.ndarray:
+        """
+        Tell which tracks coast on when unseen, (T,) bool: those moving when last seen.
+
+        And moving for ``confirm_s`` by then: a track that turned moving on its last
+        sighting (the edge of a rock the fan swept off, seen for a moment) is not
+        predicted on for ``coast_s`` without a look at it.
+        """
+        with np.errstate(invalid='ignore'):
+            return self.moving & (self.seen - self.moving_since >=
+                                  self.params.confirm_s - 1e-9)
 
     def _predict(self, t: float) -> None:
         """Move every track's filter on to ``t`` (constant velocity)."""
@@ -349,7 +440,7 @@ class ObjectTracker:
     def _keep(self, rows: np.ndarray) -> None:
         """Keep only the tracks ``rows`` (an index array), in that order."""
         for name in ('ids', 'x', 'v', 'p00', 'p01', 'p11', 'radius', 'born', 'seen',
-                     'stamp', 'moving'):
+                     'stamp', 'moving', 'moving_since'):
             setattr(self, name, getattr(self, name)[rows])
         self.history = [self.history[i] for i in rows]
 
@@ -362,7 +453,7 @@ class ObjectTracker:
         p = self.params
         self._predict(t)
         unseen = t - self.seen
-        alive = np.flatnonzero((unseen <= p.forget_s) | (self.moving & (unseen <= p.coast_s)))
+        alive = np.flatnonzero((unseen <= p.forget_s) | (self._coasts() & (unseen <= p.coast_s)))
         if len(alive) < len(self.ids):
             self._keep(alive)
         matched = np.full(len(objects), -1, dtype=np.int64)
@@ -416,6 +507,7 @@ class ObjectTracker:
             self.seen = np.r_[self.seen, np.full(n, t)]
             self.stamp = np.r_[self.stamp, np.full(n, t)]
             self.moving = np.r_[self.moving, np.zeros(n, dtype=bool)]
+            self.moving_since = np.r_[self.moving_since, np.full(n, np.nan)]
             self.history += [_History(deque([(t, float(objects.radii[i]))]),
                                       deque([(t, objects.means[i])])) for i in new]
             matched[new] = first + np.arange(n)
