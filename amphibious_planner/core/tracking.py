@@ -225,13 +225,15 @@ def _fitted_groups(means: np.ndarray, labels: np.ndarray, dims: int, largest: fl
     order = np.argsort(labels, kind='stable')
     cuts = np.flatnonzero(np.diff(labels[order])) + 1
     starts, ends = np.r_[0, cuts], np.r_[cuts, len(order)]
-    centres, radii, bent = round_fits(means[order, :dims], starts, largest)
-    extent = (np.maximum.reduceat(means[order], starts, axis=0) -
-              np.minimum.reduceat(means[order], starts, axis=0)).max(axis=1)
-    # what bends but is not round: two objects in one group (two at most: no wider than
-    # two of the largest), or structure
-    bad = bent & (extent <= 2.0 * largest) & \
-        (fit_residuals(means[order, :dims], starts, centres, radii) > FIT_RESIDUAL)
+    ordered = means[order]
+    flat = ordered[:, :dims]
+    centres, radii, bent = round_fits(flat, starts, largest)
+    extent = (np.maximum.reduceat(ordered, starts, axis=0) -
+              np.minimum.reduceat(ordered, starts, axis=0)).max(axis=1)
+    # what bends but is not round, among those small enough to track (wider ones are
+    # structure anyway): two objects in one group, or structure
+    bad = bent & (extent <= largest) & \
+        (fit_residuals(flat, starts, centres, radii) > FIT_RESIDUAL)
     return order, starts, ends, centres, radii, extent, bad
 
 
@@ -239,29 +241,36 @@ def _fitted_groups(means: np.ndarray, labels: np.ndarray, dims: int, largest: fl
 SPLIT_ROUNDS = 5
 
 
-def _split_pairs(points: np.ndarray, labels: np.ndarray, order: np.ndarray,
-                 starts: np.ndarray, ends: np.ndarray, groups: np.ndarray) -> np.ndarray:
+def _split_pairs(p: np.ndarray, n: np.ndarray) -> np.ndarray:
     """
-    Return ``labels`` with each of ``groups`` cut in two (two-means on its points).
+    Cut groups in two (two-means on each one's points); return each point's half, 0..2G-1.
 
+    :param p: (M, D) the groups' points one group after the other.
+    :param n: (G,) how many points each group has.
     The two seeds are the point farthest from the group's mean and the point farthest
-    from that one: the near arcs of two posts, or two swimmers' caps, side by side.
+    from that one: the near arcs of two posts, or two swimmers' caps, side by side.  All
+    the groups at once (segment sums over their points).  Group g's halves are 2g, 2g + 1.
     """
-    labels = labels.copy()
-    top = int(labels.max()) + 1
-    for g in groups:
-        rows = order[starts[g]:ends[g]]
-        p = points[rows]
-        a = p[np.argmax(((p - p.mean(axis=0)) ** 2).sum(axis=1))]
-        b = p[np.argmax(((p - a) ** 2).sum(axis=1))]
-        for _ in range(SPLIT_ROUNDS):
-            second = ((p - b) ** 2).sum(axis=1) < ((p - a) ** 2).sum(axis=1)
-            if second.all() or not second.any():
-                break
-            a, b = p[~second].mean(axis=0), p[second].mean(axis=0)
-        labels[rows[second]] = top
-        top += 1
-    return labels
+    first = np.r_[0, np.cumsum(n)[:-1]]             # each group's start among the points
+    gid = np.repeat(np.arange(len(n)), n)
+    total = np.add.reduceat(p, first, axis=0)
+    a = p[_farthest(p, total / n[:, None], gid, first)]
+    b = p[_farthest(p, a, gid, first)]
+    for _ in range(SPLIT_ROUNDS):
+        second = ((p - b[gid]) ** 2).sum(axis=1) < ((p - a[gid]) ** 2).sum(axis=1)
+        m = np.add.reduceat(second.astype(float), first)
+        both = (m > 0) & (m < n)                    # else the seeds stay (no split)
+        in_b = np.add.reduceat(p * second[:, None], first, axis=0)
+        b = np.where(both[:, None], in_b / np.maximum(m, 1.0)[:, None], b)
+        a = np.where(both[:, None], (total - in_b) / np.maximum(n - m, 1.0)[:, None], a)
+    return 2 * gid + second
+
+
+def _farthest(p: np.ndarray, centre: np.ndarray, gid: np.ndarray,
+              first: np.ndarray) -> np.ndarray:
+    """Return the row of each group's point farthest from its ``centre`` (G, D)."""
+    d = ((p - centre[gid]) ** 2).sum(axis=1)
+    return np.lexsort((-d, gid))[first]
 
 
 @dataclass(frozen=True)
@@ -396,11 +405,19 @@ class ObjectTracker:
                                                                           largest)
         split = bad & (ends - starts >= 2 * MIN_VOXELS)
         if split.any():
-            # two objects side by side (a post passing another) in one group: cut in two
-            labels = _split_pairs(means[:, :dims], labels, order, starts, ends,
-                                  np.flatnonzero(split))
-            order, starts, ends, centres, radii, extent, bad = _fitted_groups(
-                means, labels, dims, largest)
+            # two objects side by side (a post passing another) in one group: cut in two,
+            # the halves fitted again, the other groups as they were
+            n = ends - starts
+            members = order[np.repeat(split, n)]
+            halves = _split_pairs(means[members, :dims], n[split])
+            o2, s2, e2, c2, r2, x2, b2 = _fitted_groups(means[members], halves, dims,
+                                                        largest)
+            kept = ~split
+            order = np.r_[order[np.repeat(kept, n)], members[o2]]
+            ends = np.cumsum(np.r_[n[kept], e2 - s2])
+            starts = np.r_[0, ends[:-1]]
+            centres, radii = np.r_[centres[kept], c2], np.r_[radii[kept], r2]
+            extent, bad = np.r_[extent[kept], x2], np.r_[bad[kept], b2]
         ordered = means[order]
         radii += 0.5 * voxel
         # the rest is structure, or too little to tell (a stray return, a speck of bottom)
