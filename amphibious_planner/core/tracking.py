@@ -315,8 +315,8 @@ class ObjectTracker:
         self.born = np.zeros(0)
         self.seen = np.zeros(0)
         self.stamp = np.zeros(0)                # the time x and v are for
-        self.moving = np.zeros(0, dtype=bool)   # whether it moved when last seen
-        self.moving_since = np.zeros(0)         # since when it has moved, NaN: it does not
+        # since when it has moved (as last seen), NaN: it did not move when last seen
+        self.moving_since = np.zeros(0)
         self.history: List[_History] = []
 
     @property
@@ -351,7 +351,6 @@ class ObjectTracker:
                                 centre if len(centre) == 3 else None, reach)
         matched = self._associate(objects, t, dims)
         moving = self._moving(matched, objects.means, t)
-        self.moving[matched] = moving
         since = self.moving_since[matched]
         self.moving_since[matched] = np.where(moving, np.where(np.isnan(since), t, since),
                                               np.nan)
@@ -440,9 +439,7 @@ class ObjectTracker:
         sighting (the edge of a rock the fan swept off, seen for a moment) is not
         predicted on for ``coast_s`` without a look at it.
         """
-        with np.errstate(invalid='ignore'):
-            return self.moving & (self.seen - self.moving_since >=
-                                  self.params.confirm_s - 1e-9)
+        return self.seen - self.moving_since >= self.params.confirm_s - 1e-9   # NaN: False
 
     def _predict(self, t: float) -> None:
         """Move every track's filter on to ``t`` (constant velocity)."""
@@ -457,7 +454,7 @@ class ObjectTracker:
     def _keep(self, rows: np.ndarray) -> None:
         """Keep only the tracks ``rows`` (an index array), in that order."""
         for name in ('ids', 'x', 'v', 'p00', 'p01', 'p11', 'radius', 'born', 'seen',
-                     'stamp', 'moving', 'moving_since'):
+                     'stamp', 'moving_since'):
             setattr(self, name, getattr(self, name)[rows])
         self.history = [self.history[i] for i in rows]
 
@@ -523,7 +520,6 @@ class ObjectTracker:
             self.born = np.r_[self.born, np.full(n, t)]
             self.seen = np.r_[self.seen, np.full(n, t)]
             self.stamp = np.r_[self.stamp, np.full(n, t)]
-            self.moving = np.r_[self.moving, np.zeros(n, dtype=bool)]
             self.moving_since = np.r_[self.moving_since, np.full(n, np.nan)]
             self.history += [_History(deque([(t, float(objects.radii[i]))]),
                                       deque([(t, objects.means[i])])) for i in new]
