@@ -123,8 +123,8 @@
     tracking:
       # Follow the small objects of the clouds over cycles, estimate their velocity, and keep every rollout clear of where each moving one will be at that rollout point's time (core/tracking.py), under water (and on land with tracking.on_land); false = a static world, as the paper.
       enabled: true
-      # Track and predict on land too.  Off by default: with a 2-D lidar a post is seen from one side and, while the fish turns on the spot, from ever other sides, so prediction confirms movers late and costs goals on land (docs/benchmarks.md, "The moving family"); with a perception stack that sees objects whole it pays there too.
-      on_land: false
+      # Track and predict on land too (with tracking.enabled); false: on land the moving objects are kept clear of only where they are seen (docs/benchmarks.md, "The moving family").
+      on_land: true
       # Objects wider than this are structure (walls, shores, forests), never tracked, m. [0.05 .. 20]
       max_object_size: 1.5
       # A tracked object moves when its estimated speed is at least this (and twice its uncertainty), m/s. [0 .. 10]

@@ -124,9 +124,9 @@ def test_bench_quality_runs_the_moving_family_with_and_without_prediction(tmp_pa
     doc = json.loads(out.stdout)
     assert doc['runs'] == 3
     assert {(s['family'], s['method']) for s in doc['summary']} == {
-        ('moving', 'hybrid'), ('moving', 'hybrid_tracking'), ('moving', 'hybrid_static')}
+        ('moving', 'hybrid'), ('moving', 'hybrid_water_only'), ('moving', 'hybrid_static')}
     moving = doc['figures']['ideal']['moving']
-    assert set(moving) == {'hybrid', 'hybrid_tracking', 'hybrid_static'}
+    assert set(moving) == {'hybrid', 'hybrid_water_only', 'hybrid_static'}
     assert all(0.0 <= moving[m]['success_rate'] <= 1.0 for m in moving)
 
 

@@ -97,10 +97,11 @@ def test_prepared_set_is_left_when_it_no_longer_covers_the_cycle(params, built):
     assert p.views.prepared is None
     p.prepare_obstacles(cloud, np.array([np.nan, 0.0, 0.0]), 'land', limits, 0.8)
     assert p.views.prepared is None
-    # with tracking, the cloud's time is needed (its tracks are updated first)
+    # with tracking, the tracks are updated with a cloud given its time, and without it
+    # the set is built all the same (the cycle updates the tracks)
     p.set_config(replace(cfg, tracking=replace(cfg.tracking, enabled=True, on_land=True)))
+    p.tracker.reset(2)
     p.prepare_obstacles(cloud, np.zeros(3), 'land', limits)
-    assert p.views.prepared is None
-    p.set_config(replace(cfg, tracking=replace(cfg.tracking, enabled=False)))
-    p.prepare_obstacles(cloud, np.zeros(3), 'land', limits)
-    assert p.views.prepared is not None
+    assert p.views.prepared is not None and len(p.tracker.ids) == 0
+    p.prepare_obstacles(cloud, np.zeros(3), 'land', limits, 0.9)
+    assert p.views.prepared is not None and len(p.tracker.ids) > 0

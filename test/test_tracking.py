@@ -36,7 +36,7 @@ def test_a_moving_objects_velocity_is_within_2_cm_per_s_after_2_s(params):
     v = np.array([0.06, -0.05])
     for k in range(21):                                 # 2 s at 10 Hz
         t = 0.1 * k
-        _, movers = tr.split(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0, t)
+        movers = tr.track(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0, t)
     assert len(movers) == 1
     assert np.linalg.norm(movers.velocities[0, :2] - v) <= 0.02
     np.testing.assert_allclose(movers.centres[0, :2], [1.0 + 0.06 * 2.0, 1.0 - 0.05 * 2.0],
@@ -50,7 +50,7 @@ def test_two_objects_passing_each_other_keep_their_tracks(params):
         t = 0.1 * k
         a = np.array([-0.3 + 0.1 * t, -0.3])               # +x at 0.1 m/s
         b = np.array([0.3 - 0.1 * t, 0.3])                 # -x, passing it 0.3 m apart
-        _, movers = tr.split(np.vstack([ring(a), ring(b)]), 0.05, 0.15, True, 0.0, t)
+        movers = tr.track(np.vstack([ring(a), ring(b)]), 0.05, 0.15, True, 0.0, t)
         seen.append({round(float(tk.position[1]), 1): (tk.ident, float(tk.velocity[0]))
                      for tk in tr.tracks})
     assert len(tr.tracks) == 2
@@ -76,7 +76,7 @@ def test_two_posts_side_by_side_in_one_group_are_two_tracks(params):
     for k in range(21):
         t = 0.1 * k
         a, b = np.array([2.0, -0.33]) + v * t, np.array([2.0, 0.33]) + v * t
-        _, movers = tr.split(np.vstack([near_side(a, 0.2), near_side(b, 0.2)]), 0.05, 0.15,
+        movers = tr.track(np.vstack([near_side(a, 0.2), near_side(b, 0.2)]), 0.05, 0.15,
                              True, 0.0, t)
     assert len(movers) == 2, tr.tracks
     below, above = sorted(movers.centres[:, :2].tolist(), key=lambda c: c[1])
@@ -95,7 +95,7 @@ def test_a_mover_that_leaves_the_view_coasts_on_and_a_glimpse_does_not(params):
         k = 0
         while 0.1 * k <= seen_for + 1e-9:
             t = 0.1 * k
-            _, movers = tr.split(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0,
+            movers = tr.track(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0,
                                  t)
             if len(movers) and moving_at is None:
                 moving_at = t
@@ -103,11 +103,33 @@ def test_a_mover_that_leaves_the_view_coasts_on_and_a_glimpse_does_not(params):
         assert moving_at is not None and moving_at <= seen_for
         # then it is out of view: an empty cloud, 3 s on (past forget_s, within coast_s)
         t = seen_for + 3.0
-        _, movers = tr.split(np.zeros((0, 3)), 0.05, 0.15, True, 0.0, t)
+        movers = tr.track(np.zeros((0, 3)), 0.05, 0.15, True, 0.0, t)
         assert (len(movers) == 1) == coasts, (seen_for, moving_at, movers)
         if coasts:
             np.testing.assert_allclose(movers.centres[0, :2], np.array([1.0, 1.0]) + v * t,
                                        atol=0.05)
+
+
+def test_a_confirmed_mover_seen_in_part_as_it_leaves_the_view_coasts_on(params):
+    # as a sensor's edge sweeps over a mover, less and less of it is seen: its size
+    # changes, yet it moves on as it did
+    v = np.array([0.06, -0.05])
+    tr = tracker(params)
+    for k in range(41):
+        t = 0.1 * k
+        centre = np.array([1.0, 1.0]) + v * t
+        pts = ring(centre)
+        if t > 2.5:                     # the edge from its middle on, at 0.2 m/s
+            pts = pts[pts[:, 0] >= centre[0] + 0.2 * (t - 2.5)]
+        movers = tr.track(pts, 0.05, 0.15, True, 0.0, t)
+        if abs(t - 2.5) < 1e-9:
+            assert len(movers) == 1
+    t = 4.0 + 3.0                       # then out of view, 3 s on
+    movers = tr.track(np.zeros((0, 3)), 0.05, 0.15, True, 0.0, t)
+    assert len(movers) == 1
+    # within its radius: the part seen last is off its centre, and so is the velocity
+    np.testing.assert_allclose(movers.centres[0, :2], np.array([1.0, 1.0]) + v * t,
+                               atol=0.15)
 
 
 def test_a_static_object_coming_into_view_never_moves(params):
@@ -125,9 +147,8 @@ def test_a_static_object_coming_into_view_never_moves(params):
         t = 0.1 * k
         q = np.array([0.013 * k, 0.0, 0.0])
         cloud = sensor.sense(q, t)
-        static, movers = tr.split(cloud, 0.05, 0.15, True, 0.0, t)
+        movers = tr.track(cloud, 0.05, 0.15, True, 0.0, t)
         assert len(movers) == 0, (t, tr.tracks[0].velocity)
-        assert len(static) == len(cloud)
         fastest = max([fastest] + [float(np.linalg.norm(tk.velocity)) for tk in tr.tracks
                                    if t - tk.born >= 1.0])
     # its centroid did run: the filter alone would have called it moving

@@ -266,29 +266,27 @@ class HybridPlanner:
 
         :meth:`plan` uses it when it is given this same array (``is``) and it still covers
         the crop radius around the robot (:meth:`ObstacleViews.for_cycle`).  Where
-        objects are tracked (``TrackingParams.active``) the tracks are updated with the
-        cloud first (its time ``t`` is needed: without it nothing is built) and the set
-        holds what stands still.
+        objects are tracked (``TrackingParams.active``) and the cloud's time ``t`` is given,
+        the tracks are updated with it too (the cycle that plans on it finds them done).
 
         :return: whether a set was built (not for an unknown medium or a non-finite pose).
         """
-        if self.config.tracking.active(medium):
-            if t is None or not np.isfinite(np.asarray(position, float)).all():
-                return False
-            cloud, _ = self._split_moving(cloud, position, medium == 'land', limits, t)
+        if self.config.tracking.active(medium) and t is not None and \
+                np.isfinite(np.asarray(position, float)).all():
+            self._movers(cloud, position, medium == 'land', limits, t)
         return self.views.prepare(self.config, cloud, position, medium, limits)
 
-    def _split_moving(self, cloud, position: np.ndarray, planar: bool,
-                      limits: DynamicLimits, t: float):
+    def _movers(self, cloud, position: np.ndarray, planar: bool, limits: DynamicLimits,
+                t: float) -> Movers:
         """
-        Return (the cloud without its moving objects, the movers) (:mod:`tracking`).
+        Update the tracks with ``cloud``; return the moving objects (:mod:`tracking`).
 
         Objects are followed within the crop radius plus the way the fastest one
         (``tracking.max_speed``) comes over the horizon: farther ones cannot reach a rollout.
         """
         cfg = self.config
         reach = cfg.crop_radius(limits) + cfg.tracking.max_speed * cfg.dwa.horizon_s
-        return self.tracker.split(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
+        return self.tracker.track(cloud, cfg.voxel_size, cfg.apf.obstacle_merge_distance,
                                   planar, np.asarray(position, dtype=float), t, reach)
 
     def finish_cycle(self) -> None:
@@ -346,8 +344,7 @@ class HybridPlanner:
         planar = medium == 'land'
         movers = NO_MOVERS
         if cfg.tracking.active(medium):
-            cloud, movers = self._split_moving(cloud, q, planar, limits, t)
-            movers = movers.at(t)
+            movers = self._movers(cloud, q, planar, limits, t).at(t)
         obstacles = self.views.for_cycle(cfg, cloud, q, planar, limits)
         cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
         goal = self.goal.copy()

@@ -238,12 +238,10 @@ TRACKING_SPECS: Tuple[ParamSpec, ...] = (
               'velocity, and keep every rollout clear of where each moving one will be at '
               "that rollout point's time (core/tracking.py), under water (and on land "
               'with tracking.on_land); false = a static world, as the paper.', 'bool'),
-    ParamSpec('tracking.on_land', False,
-              'Track and predict on land too.  Off by default: with a 2-D lidar a post is '
-              'seen from one side and, while the fish turns on the spot, from ever other '
-              'sides, so prediction confirms movers late and costs goals on land '
-              '(docs/benchmarks.md, "The moving family"); with a perception stack that '
-              'sees objects whole it pays there too.', 'bool'),
+    ParamSpec('tracking.on_land', True,
+              'Track and predict on land too (with tracking.enabled); false: on land the '
+              'moving objects are kept clear of only where they are seen '
+              '(docs/benchmarks.md, "The moving family").', 'bool'),
     _f('tracking.max_object_size', 1.5, 0.05, 20.0,
        'Objects wider than this are structure (walls, shores, forests), never tracked, m.'),
     _f('tracking.min_speed', 0.02, 0.0, 10.0,

@@ -15,16 +15,22 @@ is *moving* once it has been followed for ``tracking.confirm_s`` without its siz
 much, its speed is at least ``tracking.min_speed`` and twice its standard deviation, and
 its points, not only its centroid, have moved: an object coming into view or seen from
 another side has a centroid that wanders while its surface stays where it was
-(:meth:`ObjectTracker._shape_moved`).  A track unseen for ``tracking.forget_s`` is
+(:meth:`ObjectTracker._shape_moved`).  Once it has been moving for ``confirm_s`` it stays
+moving on its speed alone: seen in part as the edge of a sonar's fan sweeps over it, its
+size changes while it moves on as before.  A track unseen for ``tracking.forget_s`` is
 dropped; one that was moving when last seen, and for ``confirm_s`` by then, coasts on,
 predicted, for ``tracking.coast_s`` (a forward-looking sonar loses a swimmer that passes
 beside it).
 
-A moving object is taken out of the static cloud (the obstacle set, the memory and the
-wavefront see only what stands still) and given to the dynamic window as a disc (on land)
-or a ball (under water) of its size around the predicted centre, c + v t, which
+A moving object stays in the cloud (the obstacle set, the memory and the wavefront keep
+it where it was seen, free-space clearing forgets where it has left) and is given to the
+dynamic window as well, as a disc (on land) or a ball (under water) of its size around
+the predicted centre, c + v t, which
 :class:`~amphibious_planner.core.critics.PredictedClearanceCritic` tests each rollout
-point against at that point's own time.
+point against at that point's own time: the robot keeps clear of where it is and of where
+it will be.  (Taken out of the cloud, a mover was left to the prediction alone: the
+wavefront led through it and the robot waited beside it, in reach of any change of its
+course, and a static object taken for a mover for a moment vanished.)
 """
 
 from collections import deque
@@ -280,7 +286,6 @@ class _Objects:
     centres: np.ndarray         # (O, D)
     radii: np.ndarray           # (O,)
     means: List[np.ndarray]     # O x (n, D): each one's voxel means
-    rows: np.ndarray            # (N,) the object of each cloud row, -1 for none
 
     def __len__(self) -> int:
         return len(self.radii)
@@ -303,7 +308,7 @@ class ObjectTracker:
 
     def reset(self, dims: int = 0) -> None:
         """Forget every track (a clock jump, a new medium); tracks to come have ``dims``."""
-        self._recent: List[Tuple[object, np.ndarray, Movers]] = []
+        self._recent: List[Tuple[object, Movers]] = []
         self._dims = dims
         self.ids = np.zeros(0, dtype=np.int64)
         self.x = np.zeros((0, dims))            # position
@@ -327,10 +332,10 @@ class ObjectTracker:
                       float(self.radius[i]), float(self.born[i]), float(self.seen[i]),
                       float(std[i])) for i in range(len(self.ids))]
 
-    def split(self, cloud: np.ndarray, voxel: float, merge: float, planar: bool,
-              centre, t: float, reach: float = math.inf) -> Tuple[np.ndarray, Movers]:
+    def track(self, cloud: np.ndarray, voxel: float, merge: float, planar: bool,
+              centre, t: float, reach: float = math.inf) -> Movers:
         """
-        Update the tracks with ``cloud``; return (the cloud without the movers, the movers).
+        Update the tracks with ``cloud``; return the moving objects.
 
         :param centre: the robot's position (3,), or on land its height alone: objects are
             looked for within ``reach`` of it (in the horizontal on land).
@@ -340,9 +345,9 @@ class ObjectTracker:
         """
         centre = np.atleast_1d(np.asarray(centre, dtype=float))
         height = float(centre[-1])
-        for seen, static, movers in self._recent:
+        for seen, movers in self._recent:
             if seen is cloud:
-                return static, movers
+                return movers
         pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
         dims = 2 if planar else 3
         if dims != self._dims or (len(self.ids) and t < float(self.seen.max())):
@@ -360,7 +365,6 @@ class ObjectTracker:
         coasting = np.flatnonzero(coasting & self._coasts())
         j = np.r_[matched[moving], coasting].astype(np.int64)
         movers = NO_MOVERS
-        static = cloud          # without movers the cloud itself (a prepared set knows it)
         if len(j):
             centres = np.full((len(j), 3), float(height))
             velocities = np.zeros((len(j), 3))
@@ -368,11 +372,8 @@ class ObjectTracker:
             velocities[:, :dims] = self.v[j]
             movers = Movers(centres, velocities, np.r_[objects.radii[moving],
                                                        self.radius[coasting]], t)
-        if moving.any():
-            flag = np.r_[moving, False]                 # index -1: a row of no object
-            static = np.compress(~flag[objects.rows], pts, axis=0)
-        self._recent = [(cloud, static, movers)] + self._recent[:RECENT_CLOUDS - 1]
-        return static, movers
+        self._recent = [(cloud, movers)] + self._recent[:RECENT_CLOUDS - 1]
+        return movers
 
     # ---------------------------------------------------------------- steps
     def _objects(self, pts: np.ndarray, voxel: float, merge: float, dims: int,
@@ -384,7 +385,6 @@ class ObjectTracker:
         the means are grouped as the obstacle set groups (cells of ``merge``) and fitted
         all together (:func:`round_fits`).
         """
-        rows = np.full(len(pts), -1, dtype=np.int64)
         near = np.isfinite(pts).all(axis=1)
         if centre is not None and math.isfinite(reach):
             g = pts[:, :dims] - centre[None, :dims]
@@ -392,12 +392,12 @@ class ObjectTracker:
                 near &= (g * g).sum(axis=1) <= reach * reach
         finite = np.flatnonzero(near)
         if not len(finite):
-            return _Objects(np.zeros((0, dims)), np.zeros(0), [], rows)
+            return _Objects(np.zeros((0, dims)), np.zeros(0), [])
         sub = pts[finite]
         if dims == 2:
             sub = sub.copy()
             sub[:, 2] = height
-        means, inverse = voxel_means(sub, voxel)
+        means, _ = voxel_means(sub, voxel)
         labels = group_obstacles(means, merge)
         largest = self.params.max_object_size
         order, starts, ends, centres, radii, extent, bad = _fitted_groups(means, labels, dims,
@@ -422,14 +422,8 @@ class ObjectTracker:
         # the rest is structure, or too little to tell (a stray return, a speck of bottom)
         keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest) &
                               (ends - starts >= MIN_VOXELS) & ~bad)
-        # each cloud row's object: row -> voxel -> group -> object
-        obj_of_group = np.full(len(starts), -1, dtype=np.int64)
-        obj_of_group[keep] = np.arange(len(keep))
-        group_of_mean = np.empty(len(means), dtype=np.int64)
-        group_of_mean[order] = np.repeat(np.arange(len(starts)), ends - starts)
-        rows[finite] = obj_of_group[group_of_mean[inverse]]
         return _Objects(centres[keep], radii[keep],
-                        [ordered[starts[g]:ends[g], :dims] for g in keep], rows)
+                        [ordered[starts[g]:ends[g], :dims] for g in keep])
 
     def _coasts(self) -> np.ndarray:
         """
@@ -532,14 +526,18 @@ class ObjectTracker:
 
         A track followed for ``confirm_s`` whose speed is at least ``min_speed`` and twice
         its standard deviation is a candidate; a candidate moves when its size held and its
-        points moved (:meth:`_is_moving`).
+        points moved (:meth:`_is_moving`), or when it has been moving for ``confirm_s``.
         """
         p = self.params
         speed = np.sqrt((self.v[matched] ** 2).sum(axis=1))
         std = np.sqrt(np.maximum(self.p11[matched].max(axis=1, initial=0.0), 0.0))
         moving = (t - self.born[matched] >= p.confirm_s) & (speed >= p.min_speed) & \
             (speed >= 2.0 * std)
-        for i in np.flatnonzero(moving):
+        # a track confirmed moving stays so on its velocity alone (seen in part, at the
+        # edge of the view, its size changes)
+        since = self.moving_since[matched]
+        held = t - since >= p.confirm_s - 1e-9          # NaN: False
+        for i in np.flatnonzero(moving & ~held):
             moving[i] = self._is_moving(int(matched[i]), t, means[i])
         return moving
 

@@ -6,8 +6,8 @@ Every world (seeded families of :mod:`bench_worlds`, and BARN) is run with each 
 the point-robot methods have no plant) and/or the ``ideal`` one (all four); the path ratio
 divides the path length by the grid shortest path of :mod:`shortest_path` (among moving
 obstacles, of the world as it starts).  The ``moving`` family runs again as
-``hybrid_tracking`` (motion prediction on land too) and ``hybrid_static`` (prediction and
-free-space clearing off), side by side; the ``all_families`` rows are the static
+``hybrid_water_only`` (motion prediction under water only) and ``hybrid_static``
+(prediction and free-space clearing off), side by side; the ``all_families`` rows are the static
 families.  In the robot
 profile a run succeeds when the planner reports the goal and the true position is within
 the world's tolerance, with no contact.  Runs go to a process pool (one per core).
@@ -28,11 +28,11 @@ from .shortest_path import shortest_path_length
 from ..sim.loop import METHODS, POINT_METHODS, simulate, SimulationSettings
 
 #: The ``moving`` family's worlds are run again as these methods: the hybrid planner with
-#: motion prediction on land too (``tracking.on_land``; by default it predicts under water
-#: only), and with prediction and free-space clearing both off (a static world, as the
+#: motion prediction under water only (``tracking.on_land`` off; by default it predicts on
+#: land too), and with prediction and free-space clearing both off (a static world, as the
 #: paper has it).
-TRACKING_VARIANT = 'hybrid_tracking'
-TRACKING_OVERRIDES = {'tracking.enabled': True, 'tracking.on_land': True}
+TRACKING_VARIANT = 'hybrid_water_only'
+TRACKING_OVERRIDES = {'tracking.enabled': True, 'tracking.on_land': False}
 STATIC_VARIANT = 'hybrid_static'
 STATIC_OVERRIDES = {'tracking.enabled': False, 'guide.clear_free_space': False}
 #: Every method a run may have, in the order the plots list them.
