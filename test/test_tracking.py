@@ -50,7 +50,7 @@ def test_two_objects_passing_each_other_keep_their_tracks(params):
         t = 0.1 * k
         a = np.array([-0.3 + 0.1 * t, -0.3])               # +x at 0.1 m/s
         b = np.array([0.3 - 0.1 * t, 0.3])                 # -x, passing it 0.3 m apart
-        movers = tr.track(np.vstack([ring(a), ring(b)]), 0.05, 0.15, True, 0.0, t)
+        tr.track(np.vstack([ring(a), ring(b)]), 0.05, 0.15, True, 0.0, t)
         seen.append({round(float(tk.position[1]), 1): (tk.ident, float(tk.velocity[0]))
                      for tk in tr.tracks})
     assert len(tr.tracks) == 2
@@ -77,7 +77,7 @@ def test_two_posts_side_by_side_in_one_group_are_two_tracks(params):
         t = 0.1 * k
         a, b = np.array([2.0, -0.33]) + v * t, np.array([2.0, 0.33]) + v * t
         movers = tr.track(np.vstack([near_side(a, 0.2), near_side(b, 0.2)]), 0.05, 0.15,
-                             True, 0.0, t)
+                          True, 0.0, t)
     assert len(movers) == 2, tr.tracks
     below, above = sorted(movers.centres[:, :2].tolist(), key=lambda c: c[1])
     np.testing.assert_allclose(below, a, atol=0.03)
@@ -95,8 +95,7 @@ def test_a_mover_that_leaves_the_view_coasts_on_and_a_glimpse_does_not(params):
         k = 0
         while 0.1 * k <= seen_for + 1e-9:
             t = 0.1 * k
-            movers = tr.track(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0,
-                                 t)
+            movers = tr.track(ring(np.array([1.0, 1.0]) + v * t), 0.05, 0.15, True, 0.0, t)
             if len(movers) and moving_at is None:
                 moving_at = t
             k += 1
