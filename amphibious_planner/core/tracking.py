@@ -28,9 +28,9 @@ dynamic window as well, as a disc (on land) or a ball (under water) of its size 
 the predicted centre, c + v t, which
 :class:`~amphibious_planner.core.critics.PredictedClearanceCritic` tests each rollout
 point against at that point's own time: the robot keeps clear of where it is and of where
-it will be.  (Taken out of the cloud, a mover was left to the prediction alone: the
-wavefront led through it and the robot waited beside it, in reach of any change of its
-course, and a static object taken for a mover for a moment vanished.)
+it will be.  (Left to the prediction alone, a mover would be a hole in the wavefront, the
+robot would wait beside it in reach of any change of its course, and a static object taken
+for a mover for a moment would vanish.)
 """
 
 from collections import deque
