@@ -433,7 +433,11 @@ class ObjectTracker:
         sighting (the edge of a rock the fan swept off, seen for a moment) is not
         predicted on for ``coast_s`` without a look at it.
         """
-        return self.seen - self.moving_since >= self.params.confirm_s - 1e-9   # NaN: False
+        return self._confirmed(self.moving_since, self.seen)
+
+    def _confirmed(self, since: np.ndarray, at) -> np.ndarray:
+        """Tell whether tracks moving since ``since`` (NaN: not) moved ``confirm_s`` by ``at``."""
+        return at - since >= self.params.confirm_s - 1e-9          # NaN: False
 
     def _predict(self, t: float) -> None:
         """Move every track's filter on to ``t`` (constant velocity)."""
@@ -535,8 +539,7 @@ class ObjectTracker:
             (speed >= 2.0 * std)
         # a track confirmed moving stays so on its velocity alone (seen in part, at the
         # edge of the view, its size changes)
-        since = self.moving_since[matched]
-        held = t - since >= p.confirm_s - 1e-9          # NaN: False
+        held = self._confirmed(self.moving_since[matched], t)
         for i in np.flatnonzero(moving & ~held):
             moving[i] = self._is_moving(int(matched[i]), t, means[i])
         return moving
