@@ -182,7 +182,7 @@ def round_fits(points: np.ndarray, starts: np.ndarray,
     sum(p p^T): a D x D solve per object, all of them together.
     """
     dims = points.shape[1]
-    n = np.diff(np.r_[starts, len(points)])
+    n = np.diff(np.append(starts, len(points)))
     mean = np.add.reduceat(points, starts, axis=0) / n[:, None]
     rel = points - np.repeat(mean, n, axis=0)
     q = (rel * rel).sum(axis=1)
@@ -214,7 +214,7 @@ def fit_residuals(points: np.ndarray, starts: np.ndarray, centres: np.ndarray,
 
     Arguments as :func:`round_fits` and what it returned.
     """
-    n = np.diff(np.r_[starts, len(points)])
+    n = np.diff(np.append(starts, len(points)))
     gap = points - np.repeat(centres, n, axis=0)
     d = np.sqrt((gap * gap).sum(axis=1)) - np.repeat(radii, n)
     return np.sqrt(np.add.reduceat(d * d, starts) / n)
@@ -230,7 +230,7 @@ def _fitted_groups(means: np.ndarray, labels: np.ndarray, dims: int, largest: fl
     """
     order = np.argsort(labels, kind='stable')
     cuts = np.flatnonzero(np.diff(labels[order])) + 1
-    starts, ends = np.r_[0, cuts], np.r_[cuts, len(order)]
+    starts, ends = np.append(0, cuts), np.append(cuts, len(order))
     ordered = means[order]
     flat = ordered[:, :dims]
     centres, radii, bent = round_fits(flat, starts, largest)
@@ -243,7 +243,7 @@ def _fitted_groups(means: np.ndarray, labels: np.ndarray, dims: int, largest: fl
     return order, starts, ends, centres, radii, extent, bad
 
 
-#: Rounds of :func:`_split_pairs`'s two-means.
+#: Rounds of :func:`_split_pairs`'s two-means, at most (it stops once the halves hold).
 SPLIT_ROUNDS = 5
 
 
@@ -257,13 +257,17 @@ def _split_pairs(p: np.ndarray, n: np.ndarray) -> np.ndarray:
     from that one: the near arcs of two posts, or two swimmers' caps, side by side.  All
     the groups at once (segment sums over their points).  Group g's halves are 2g, 2g + 1.
     """
-    first = np.r_[0, np.cumsum(n)[:-1]]             # each group's start among the points
+    first = np.append(0, np.cumsum(n)[:-1])         # each group's start among the points
     gid = np.repeat(np.arange(len(n)), n)
     total = np.add.reduceat(p, first, axis=0)
     a = p[_farthest(p, total / n[:, None], gid, first)]
     b = p[_farthest(p, a, gid, first)]
+    second = None
     for _ in range(SPLIT_ROUNDS):
+        before = second
         second = ((p - b[gid]) ** 2).sum(axis=1) < ((p - a[gid]) ** 2).sum(axis=1)
+        if before is not None and np.array_equal(before, second):
+            break                                   # the halves hold: so would the seeds
         m = np.add.reduceat(second.astype(float), first)
         both = (m > 0) & (m < n)                    # else the seeds stay (no split)
         in_b = np.add.reduceat(p * second[:, None], first, axis=0)
@@ -363,15 +367,15 @@ class ObjectTracker:
         coasting = np.ones(len(self.ids), dtype=bool)
         coasting[matched] = False
         coasting = np.flatnonzero(coasting & self._coasts())
-        j = np.r_[matched[moving], coasting].astype(np.int64)
+        j = np.concatenate([matched[moving], coasting]).astype(np.int64)
         movers = NO_MOVERS
         if len(j):
             centres = np.full((len(j), 3), float(height))
             velocities = np.zeros((len(j), 3))
             centres[:, :dims] = self.x[j]
             velocities[:, :dims] = self.v[j]
-            movers = Movers(centres, velocities, np.r_[objects.radii[moving],
-                                                       self.radius[coasting]], t)
+            movers = Movers(centres, velocities, np.concatenate([objects.radii[moving],
+                                                                 self.radius[coasting]]), t)
         self._recent = [(cloud, movers)] + self._recent[:RECENT_CLOUDS - 1]
         return movers
 
@@ -412,11 +416,13 @@ class ObjectTracker:
             o2, s2, e2, c2, r2, x2, b2 = _fitted_groups(means[members], halves, dims,
                                                         largest)
             kept = ~split
-            order = np.r_[order[np.repeat(kept, n)], members[o2]]
-            ends = np.cumsum(np.r_[n[kept], e2 - s2])
-            starts = np.r_[0, ends[:-1]]
-            centres, radii = np.r_[centres[kept], c2], np.r_[radii[kept], r2]
-            extent, bad = np.r_[extent[kept], x2], np.r_[bad[kept], b2]
+            order = np.concatenate([order[np.repeat(kept, n)], members[o2]])
+            ends = np.cumsum(np.concatenate([n[kept], e2 - s2]))
+            starts = np.append(0, ends[:-1])
+            centres = np.concatenate([centres[kept], c2])
+            radii = np.concatenate([radii[kept], r2])
+            extent = np.concatenate([extent[kept], x2])
+            bad = np.concatenate([bad[kept], b2])
         ordered = means[order]
         radii += 0.5 * voxel
         # the rest is structure, or too little to tell (a stray return, a speck of bottom)
@@ -507,18 +513,18 @@ class ObjectTracker:
         new = np.flatnonzero(matched < 0)
         if len(new):
             n, first = len(new), len(self.ids)
-            self.ids = np.r_[self.ids, self._next + np.arange(n)]
+            self.ids = np.concatenate([self.ids, self._next + np.arange(n)])
             self._next += n
             self.x = np.concatenate([self.x, objects.centres[new]])
             self.v = np.concatenate([self.v, np.zeros((n, dims))])
             self.p00 = np.concatenate([self.p00, np.full((n, dims), MEASUREMENT_STD ** 2)])
             self.p01 = np.concatenate([self.p01, np.zeros((n, dims))])
             self.p11 = np.concatenate([self.p11, np.full((n, dims), p.max_speed ** 2)])
-            self.radius = np.r_[self.radius, objects.radii[new]]
-            self.born = np.r_[self.born, np.full(n, t)]
-            self.seen = np.r_[self.seen, np.full(n, t)]
-            self.stamp = np.r_[self.stamp, np.full(n, t)]
-            self.moving_since = np.r_[self.moving_since, np.full(n, np.nan)]
+            self.radius = np.concatenate([self.radius, objects.radii[new]])
+            self.born = np.append(self.born, np.full(n, t))
+            self.seen = np.append(self.seen, np.full(n, t))
+            self.stamp = np.append(self.stamp, np.full(n, t))
+            self.moving_since = np.append(self.moving_since, np.full(n, np.nan))
             self.history += [_History(deque([(t, float(objects.radii[i]))]),
                                       deque([(t, objects.means[i])])) for i in new]
             matched[new] = first + np.arange(n)
