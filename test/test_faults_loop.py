@@ -148,6 +148,9 @@ def test_planner_and_dynamics_server_restarts(loop):
     # the clock; the planner then stands on obstacles_stale or no_clock, which the test
     # allows if it never drove meanwhile.  docs/design.md, "Known limits".)
     procs.kill('planner', signal.SIGKILL)
+    # what the killed planner sent before it died and the recorder has not taken yet
+    # (a loaded host) is not the restarted one's
+    ros.spin_for(1.0)
     n_status = len(rec.statuses)
     n_cmd_wall = len(rec.cmd_wall)
     procs.restart('planner')
