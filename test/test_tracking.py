@@ -131,6 +131,28 @@ def test_a_confirmed_mover_seen_in_part_as_it_leaves_the_view_coasts_on(params):
                                atol=0.15)
 
 
+def test_a_coasting_mover_is_not_taken_over_by_a_speck_beside_its_way(params):
+    # out of view for 1.5 s, then a speck 0.35 m beside where it should be: within the
+    # way the fastest object goes since it was seen (0.5 m/s), far outside the spread of
+    # where this one is predicted
+    v = np.array([0.06, -0.05])
+    c0 = np.array([1.0, 1.0])
+    tr = tracker(params)
+    for k in range(26):
+        t = 0.1 * k
+        movers = tr.track(ring(c0 + v * t), 0.05, 0.15, True, 0.0, t)
+    assert len(movers) == 1
+    side = np.array([0.05, 0.06]) / np.hypot(0.05, 0.06)
+    for k in range(5):
+        t = 4.0 + 0.1 * k
+        tr.track(ring(c0 + v * t + 0.35 * side, radius=0.06), 0.05, 0.15, True, 0.0, t)
+    t = 6.0
+    movers = tr.track(np.zeros((0, 3)), 0.05, 0.15, True, 0.0, t)
+    assert len(movers) == 1
+    np.testing.assert_allclose(movers.velocities[0, :2], v, atol=0.02)
+    np.testing.assert_allclose(movers.centres[0, :2], c0 + v * t, atol=0.05)
+
+
 def test_a_static_object_coming_into_view_never_moves(params):
     # the ideal sensor's 3 m range: as the robot drives along a short wall, more of it
     # enters the range and the mean of what is seen runs along it (a flat face: no circle

@@ -9,8 +9,10 @@ sphere (:data:`FIT_RESIDUAL`) is two objects side by side, cut in two and each f
 again (:func:`_split_pairs`), or, fitting none still, structure.  An object no wider than
 ``tracking.max_object_size`` is a candidate (a wall, a shore or a forest is structure).
 Candidates are matched to tracks by their centroids, nearest first
-within a gate (``tracking.max_speed`` over the time since the track was seen, plus the
-object's size), and each track runs a constant-velocity Kalman filter per axis.  A track
+within a gate (``tracking.max_speed`` over the time since the track was seen, or three
+standard deviations of the predicted position if less, plus the object's size: a track
+coasting out of view on a velocity it knows is not taken over by a speck beside its way),
+and each track runs a constant-velocity Kalman filter per axis.  A track
 is *moving* once it has been followed for ``tracking.confirm_s`` without its size changing
 much, its speed is at least ``tracking.min_speed`` and twice its standard deviation, and
 its points, not only its centroid, have moved: an object coming into view or seen from
@@ -49,6 +51,9 @@ MEASUREMENT_STD = 0.03
 #: Spectral density of the acceleration the constant-velocity model allows, m^2/s^3: the
 #: speed of a walker or a drifting log wanders by about 0.01 m/s in a second.
 ACCELERATION_NOISE = 1e-4
+#: A track is matched only to objects within this many standard deviations of its
+#: predicted position (and the fastest object's way since it was seen), plus their size.
+GATE_SIGMAS = 3.0
 #: An object whose radius changed more than this share within ``confirm_s`` is not moving.
 SIZE_CHANGE = 0.25
 #: The shape test (:meth:`ObjectTracker._shape_moved`) of a track is done again this often, s.
@@ -478,8 +483,14 @@ class ObjectTracker:
         if len(objects) and len(self.ids):
             # every object against every track at once; nearest pairs first within the gate
             d = np.sqrt(((objects.centres[:, None, :] - self.x[None, :, :]) ** 2).sum(axis=2))
-            gate = p.max_speed * np.maximum(t - self.seen, 0.1)[None, :] + \
-                0.5 * np.maximum(objects.radii[:, None], self.radius[None, :])
+            # within the way the fastest object goes in the time unseen, and within
+            # GATE_SIGMAS of the predicted position's spread: a track that knows its
+            # velocity is not taken over by a speck beside where it should be
+            sigma = np.sqrt(self.p00.max(axis=1) + MEASUREMENT_STD ** 2)
+            reach = np.minimum(p.max_speed * np.maximum(t - self.seen, 0.1),
+                               GATE_SIGMAS * sigma)
+            gate = reach[None, :] + 0.5 * np.maximum(objects.radii[:, None],
+                                                     self.radius[None, :])
             ii, jj = np.nonzero(d <= gate)
             used = set()
             for k in np.argsort(d[ii, jj], kind='stable'):
