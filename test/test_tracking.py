@@ -3,7 +3,7 @@
 from amphibious_planner.core.config import planner_config
 from amphibious_planner.core.tracking import ObjectTracker
 from amphibious_planner.sim.loop import simulate, SimulationSettings
-from amphibious_planner.sim.perception import sample_cylinder, SimulatedSensor
+from amphibious_planner.sim.perception import sample_cylinder, sample_sphere, SimulatedSensor
 from amphibious_planner.sim.world import parse_world
 import numpy as np
 import pytest
@@ -129,6 +129,60 @@ def test_a_confirmed_mover_seen_in_part_as_it_leaves_the_view_coasts_on(params):
     # within its radius: the part seen last is off its centre, and so is the velocity
     np.testing.assert_allclose(movers.centres[0, :2], np.array([1.0, 1.0]) + v * t,
                                atol=0.15)
+
+
+def cap(centre, radius=0.2, seen_from=(0.0, 0.0, 0.0)):
+    """Return the points of a ball a sonar at ``seen_from`` sees: the half facing it."""
+    pts = sample_sphere(np.asarray(centre, float), radius, 0.05)
+    toward = np.asarray(seen_from, float) - np.asarray(centre, float)
+    return pts[(pts - np.asarray(centre, float)) @ toward > 0.0]
+
+
+def test_under_water_a_mover_that_left_the_view_near_the_robot_is_predicted_longer(params):
+    # seen 2.5 s, then out of the fan; 8 s on (past coast_s, within coast_near_s) it is
+    # still predicted where its predicted place is within reach of the robot, not where
+    # it is not, and on land (a lidar's wide view) not at all
+    cfg = planner_config(tracking_on(params)).tracking
+    assert cfg.coast_s < 8.0 < cfg.coast_near_s
+    v = np.array([0.06, -0.05, 0.01])
+    c0 = np.array([1.0, 1.0, -1.0])
+    for robot, planar, kept in (((1.5, 0.5, -1.0), False, True),
+                                ((-3.0, 3.0, -1.0), False, False),
+                                ((1.5, 0.5, -1.0), True, False)):
+        tr = tracker(params)
+        centre = np.array(robot)
+        for k in range(26):
+            t = 0.1 * k
+            tr.track(cap(c0 + v * t), 0.05, 0.15, planar, centre, t, reach=10.0)
+        t = 2.5 + 8.0
+        movers = tr.track(np.zeros((0, 3)), 0.05, 0.15, planar, centre, t, reach=1.0)
+        assert (len(movers) == 1) == kept, (robot, planar, movers)
+        if kept:
+            dims = 2 if planar else 3
+            np.testing.assert_allclose(movers.centres[0, :dims], (c0 + v * t)[:dims],
+                                       atol=0.1)
+            # as wide as where it may be by now: wider than the ball
+            assert movers.radii[0] > 0.25
+
+
+def test_under_water_a_mover_the_fans_edge_sweeps_over_keeps_its_velocity(params):
+    # a confirmed mover whose seen part shrinks from one side as the fan's edge sweeps
+    # over it: what is fitted to its noisy returns runs with the edge, its track does not
+    v = np.array([0.06, -0.05, 0.0])
+    c0 = np.array([1.5, 0.5, -1.0])
+    rng = np.random.default_rng(3)
+    tr = tracker(params)
+    for k in range(41):
+        t = 0.1 * k
+        centre = c0 + v * t
+        pts = cap(centre, 0.25)
+        if t > 2.5:                     # the edge from its far side on, at 0.3 m/s
+            pts = pts[pts[:, 1] >= centre[1] - 0.25 + 0.3 * (t - 2.5)]
+        pts = pts + rng.normal(0.0, 0.02, pts.shape)
+        movers = tr.track(pts, 0.05, 0.15, False, np.zeros(3), t)
+        assert len(movers) == 1 or t < 2.0, t
+    np.testing.assert_allclose(movers.velocities[0], v, atol=0.02)
+    np.testing.assert_allclose(movers.centres[0], c0 + v * t, atol=0.05)
 
 
 def test_a_coasting_mover_is_not_taken_over_by_a_speck_beside_its_way(params):

@@ -259,6 +259,11 @@ TRACKING_SPECS: Tuple[ParamSpec, ...] = (
        'A track that was moving when last seen, and for tracking.confirm_s by then, is '
        "kept this long unseen, its motion predicted (an object that left the sensor's "
        'view, or is hidden, is still there), s.'),
+    _f('tracking.coast_near_s', 12.0, 0.0, 60.0,
+       'Under water, a coasting track (tracking.coast_s) whose predicted place is within '
+       'reach of the robot (the crop radius and tracking.max_speed over the horizon) is '
+       "kept up to this long unseen: what left the sonar's fan beside the robot is still "
+       'near; not above tracking.coast_s: off, s.'),
     _f('tracking.hold_s', 5.0, 0.0, 60.0,
        "Each rollout's end, where the robot could stop, is kept clear of where the moving "
        'objects will be for this long after the rollout: it waits out of their way, not '

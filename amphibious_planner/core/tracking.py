@@ -22,7 +22,14 @@ moving on its speed alone: seen in part as the edge of a sonar's fan sweeps over
 size changes while it moves on as before.  A track unseen for ``tracking.forget_s`` is
 dropped; one that was moving when last seen, and for ``confirm_s`` by then, coasts on,
 predicted, for ``tracking.coast_s`` (a forward-looking sonar loses a swimmer that passes
-beside it).
+beside it).  Under water the sonar's fan is narrow (:func:`_narrow_view`), so three rules
+more: a coasting track whose predicted place is within reach of the robot coasts up to
+``tracking.coast_near_s`` (what left the fan beside the fish is still near it, and comes
+at its side unseen); a coasting track is predicted as a ball wider than the object by
+:data:`COAST_SIGMAS` standard deviations of its predicted position (a velocity a little
+off puts it tens of centimetres off after seconds); and a confirmed mover seen at less
+than :data:`PARTIAL_SIZE` of its size (the fan's edge sweeping over it) is seen but not
+measured, so its velocity does not run off with the part still in view.
 
 A moving object stays in the cloud (the obstacle set, the memory and the wavefront keep
 it where it was seen, free-space clearing forgets where it has left) and is given to the
@@ -56,6 +63,12 @@ ACCELERATION_NOISE = 1e-4
 GATE_SIGMAS = 3.0
 #: An object whose radius changed more than this share within ``confirm_s`` is not moving.
 SIZE_CHANGE = 0.25
+#: A confirmed mover seen at less than this share of its size is seen in part (at the
+#: edge of the view): its track is not corrected with it.
+PARTIAL_SIZE = 0.8
+#: A coasting track is predicted as a disc or ball this many standard deviations of its
+#: predicted position wider than the object.
+COAST_SIGMAS = 2.0
 #: The shape test (:meth:`ObjectTracker._shape_moved`) of a track is done again this often, s.
 SHAPE_CHECK_S = 0.5
 #: A track keeps its object's points for the shape test this often, s.
@@ -88,6 +101,7 @@ class TrackingParams:
     confirm_s: float
     forget_s: float
     coast_s: float
+    coast_near_s: float
     hold_s: float
     hold_distance: float
 
@@ -361,9 +375,9 @@ class ObjectTracker:
         dims = 2 if planar else 3
         if dims != self._dims or (len(self.ids) and t < float(self.seen.max())):
             self.reset(dims)            # the clock went back, or the medium changed
-        objects = self._objects(pts, voxel, merge, dims, height,
-                                centre if len(centre) == 3 else None, reach)
-        matched = self._associate(objects, t, dims)
+        where = centre if len(centre) == 3 else None
+        objects = self._objects(pts, voxel, merge, dims, height, where, reach)
+        matched = self._associate(objects, t, dims, where, reach)
         moving = self._moving(matched, objects.means, t)
         since = self.moving_since[matched]
         self.moving_since[matched] = np.where(moving, np.where(np.isnan(since), t, since),
@@ -379,8 +393,13 @@ class ObjectTracker:
             velocities = np.zeros((len(j), 3))
             centres[:, :dims] = self.x[j]
             velocities[:, :dims] = self.v[j]
-            movers = Movers(centres, velocities, np.concatenate([objects.radii[moving],
-                                                                 self.radius[coasting]]), t)
+            # seen in part, an object is as large as it was; unseen, as large as where it
+            # may be by now
+            seen_radii = np.maximum(objects.radii[moving], self.radius[matched[moving]])
+            spread = np.sqrt(np.maximum(self.p00[coasting].max(axis=1, initial=0.0), 0.0))
+            sigmas = COAST_SIGMAS if _narrow_view(dims) else 0.0
+            movers = Movers(centres, velocities, np.concatenate([
+                seen_radii, self.radius[coasting] + sigmas * spread]), t)
         self._recent = [(cloud, movers)] + self._recent[:RECENT_CLOUDS - 1]
         return movers
 
@@ -467,16 +486,29 @@ class ObjectTracker:
             setattr(self, name, getattr(self, name)[rows])
         self.history = [self.history[i] for i in rows]
 
-    def _associate(self, objects: _Objects, t: float, dims: int) -> np.ndarray:
+    def _associate(self, objects: _Objects, t: float, dims: int,
+                   centre: Optional[np.ndarray] = None, reach: float = math.inf) -> np.ndarray:
         """
         Match objects to tracks (nearest first, gated), correct those, start tracks for the rest.
+
+        Tracks unseen too long go first: after ``forget_s``, or for a coasting one after
+        ``coast_s``, or ``coast_near_s`` while its predicted place is within ``reach`` of
+        ``centre`` (the robot's position, in the horizontal on land; None: everywhere).
 
         :return: (O,) each object's track row.
         """
         p = self.params
         self._predict(t)
         unseen = t - self.seen
-        alive = np.flatnonzero((unseen <= p.forget_s) | (self._coasts() & (unseen <= p.coast_s)))
+        coasts = self._coasts()
+        kept = (unseen <= p.forget_s) | (coasts & (unseen <= p.coast_s))
+        if _narrow_view(dims) and p.coast_near_s > p.coast_s and len(self.ids):
+            near = np.ones(len(self.ids), dtype=bool)
+            if centre is not None and math.isfinite(reach):
+                g = self.x - centre[None, :dims]
+                near = (g * g).sum(axis=1) <= reach * reach
+            kept |= coasts & near & (unseen <= p.coast_near_s)
+        alive = np.flatnonzero(kept)
         if len(alive) < len(self.ids):
             self._keep(alive)
         matched = np.full(len(objects), -1, dtype=np.int64)
@@ -499,6 +531,16 @@ class ObjectTracker:
                     matched[i] = j
                     used.add(j)
         hit = np.flatnonzero(matched >= 0)
+        if len(hit):
+            # a confirmed mover seen smaller than it was (the edge of the view sweeps over
+            # it, its centroid runs off with the edge) is seen but not measured: it moves
+            # on as predicted
+            j = matched[hit]
+            full = np.array([max(r for _, r in self.history[row].radii) for row in j])
+            partial = _narrow_view(dims) & self._confirmed(self.moving_since[j], t) & \
+                (objects.radii[hit] < PARTIAL_SIZE * full)
+            self.seen[j[partial]] = t
+            hit = hit[~partial]
         if len(hit):
             j = matched[hit]
             r = MEASUREMENT_STD ** 2
@@ -601,6 +643,19 @@ class ObjectTracker:
             return False
         d = cKDTree(now).query(np.concatenate([then, then + shift[None, :]]))[0]
         return _fits_better(d[:len(then)], d[len(then):])
+
+
+def _narrow_view(dims: int) -> bool:
+    """
+    Tell whether tracks of ``dims`` come from a narrow view: under water (3-D).
+
+    A forward sonar's fan (120 x 30 deg) loses an object that passes beside, above or
+    below the robot while it is still near, and sweeps over it as it leaves; a lidar's
+    270 deg plane loses only what is behind.  In a narrow view a track near the robot
+    coasts longer (``coast_near_s``), is predicted as wide as its spread, and is not
+    corrected with an object seen in part (:data:`PARTIAL_SIZE`).
+    """
+    return dims == 3
 
 
 def _fits_better(still: np.ndarray, moved: np.ndarray) -> bool:
