@@ -536,11 +536,13 @@ class ObjectTracker:
             # it, its centroid runs off with the edge) is seen but not measured: it moves
             # on as predicted
             j = matched[hit]
-            full = np.array([max(r for _, r in self.history[row].radii) for row in j])
-            partial = _narrow_view(dims) & self._confirmed(self.moving_since[j], t) & \
-                (objects.radii[hit] < PARTIAL_SIZE * full)
-            self.seen[j[partial]] = t
-            hit = hit[~partial]
+            held = np.flatnonzero(self._confirmed(self.moving_since[j], t)) \
+                if _narrow_view(dims) else np.zeros(0, dtype=np.int64)
+            if len(held):
+                full = np.array([max(r for _, r in self.history[row].radii) for row in j[held]])
+                partial = held[objects.radii[hit[held]] < PARTIAL_SIZE * full]
+                self.seen[j[partial]] = t
+                hit = np.delete(hit, partial)
         if len(hit):
             j = matched[hit]
             r = MEASUREMENT_STD ** 2
