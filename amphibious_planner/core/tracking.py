@@ -492,8 +492,9 @@ class ObjectTracker:
         Match objects to tracks (nearest first, gated), correct those, start tracks for the rest.
 
         Tracks unseen too long go first: after ``forget_s``, or for a coasting one after
-        ``coast_s``, or ``coast_near_s`` while its predicted place is within ``reach`` of
-        ``centre`` (the robot's position, in the horizontal on land; None: everywhere).
+        ``coast_s``, or under water (:func:`_narrow_view`) ``coast_near_s`` while its
+        predicted place is within ``reach`` of ``centre`` (the robot's position; None:
+        anywhere).
 
         :return: (O,) each object's track row.
         """
