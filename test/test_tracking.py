@@ -61,11 +61,17 @@ def test_two_objects_passing_each_other_keep_their_tracks(params):
         assert frame[-0.3][1] > 0.05 and frame[0.3][1] < -0.05
 
 
+def facing(pts, centre, seen_from):
+    """Return the points of a round object a sensor at ``seen_from`` sees: the half facing it."""
+    c = np.asarray(centre, float)
+    dims = len(c)
+    toward = np.asarray(seen_from, float) - c
+    return pts[(pts[:, :dims] - c) @ toward > 0.0]
+
+
 def near_side(centre_xy, radius, seen_from=(0.0, 0.0)):
     """Return the points of a post a lidar at ``seen_from`` sees: the half facing it."""
-    pts = ring(centre_xy, radius)
-    toward = np.asarray(seen_from, float) - np.asarray(centre_xy, float)
-    return pts[(pts[:, :2] - np.asarray(centre_xy, float)) @ toward > 0.0]
+    return facing(ring(centre_xy, radius), centre_xy, seen_from)
 
 
 def test_two_posts_side_by_side_in_one_group_are_two_tracks(params):
@@ -133,9 +139,7 @@ def test_a_confirmed_mover_seen_in_part_as_it_leaves_the_view_coasts_on(params):
 
 def cap(centre, radius=0.2, seen_from=(0.0, 0.0, 0.0)):
     """Return the points of a ball a sonar at ``seen_from`` sees: the half facing it."""
-    pts = sample_sphere(np.asarray(centre, float), radius, 0.05)
-    toward = np.asarray(seen_from, float) - np.asarray(centre, float)
-    return pts[(pts - np.asarray(centre, float)) @ toward > 0.0]
+    return facing(sample_sphere(np.asarray(centre, float), radius, 0.05), centre, seen_from)
 
 
 def test_under_water_a_mover_that_left_the_view_near_the_robot_is_predicted_longer(params):
