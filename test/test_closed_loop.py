@@ -124,8 +124,13 @@ def test_two_namespaced_robots_in_one_domain_both_reach_their_goals(tmp_path):
                                   env=env) for ns in ('fish1', 'fish2')}
     outs = {ns: p.communicate(timeout=300) for ns, p in procs.items()}
     for ns, (out, err) in outs.items():
-        assert procs[ns].returncode == 0, (ns, err[-3000:])
-        summary = json.loads(out.strip().splitlines()[-1])
+        # a string, not a tuple: pytest cuts a tuple's repr to a line and the stacks a
+        # slow stop prints (entry.SLOW_STOP_S) are what says where a child hung
+        lines = out.strip().splitlines()
+        summary = json.loads(lines[-1]) if lines else {}
+        assert procs[ns].returncode == 0, \
+            f'{ns}: exit {procs[ns].returncode}, children {summary.get("exit_codes")}, ' \
+            f'{summary.get("status")}\n{err[-8000:]}'
         assert summary['reached'] and not summary['collided'], (ns, summary)
         assert summary['medium_switches'] == 1 and summary['contacts'] == 0
         assert summary['profile'] == 'ideal' and summary['goal_error_m'] <= 0.2

@@ -1,6 +1,8 @@
 """In-process node tests: each test has its own Context, executor and DDS domain."""
 
 import math
+import os
+import signal
 import subprocess
 import time
 
@@ -20,7 +22,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_harness import executable, fresh_domain, InProcess, ros_env
+from ros_harness import executable, fresh_domain, InProcess, Processes, ros_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2
 from std_msgs.msg import String
@@ -664,3 +666,35 @@ def test_a_limit_event_the_planner_missed_is_read_at_its_next_poll(ros):
     t0 = time.monotonic()
     assert ros.spin_until(lambda: plan._limits.max_speed <= 0.06 + 1e-9, timeout=6.0)
     assert time.monotonic() - t0 <= 1.5
+
+
+def test_a_node_prints_its_stacks_on_usr1_and_when_it_crashes(tmp_path):
+    # the debugging aids of nodes/entry.py: USR1 prints every thread's stack and the node
+    # runs on; a fatal signal (here SIGSEGV sent from outside, as a fault inside Fast DDS
+    # raises it) prints them before the process ends on that signal
+    procs = Processes(ros_env(fresh_domain()))
+    try:
+        p = procs.start('dynamics_server', [executable('dynamics_server')], str(tmp_path))
+        deadline = time.monotonic() + 60.0
+        while not _catches(p.pid, signal.SIGUSR1) and time.monotonic() < deadline:
+            time.sleep(0.1)                 # until entry.run has set its handlers
+        time.sleep(2.0)
+        os.kill(p.pid, signal.SIGUSR1)
+        time.sleep(1.0)
+        log = procs.tail('dynamics_server', 200)
+        assert p.poll() is None and 'Current thread' in log and ' in run' in log, log
+        os.kill(p.pid, signal.SIGSEGV)
+        assert p.wait(timeout=10.0) == -signal.SIGSEGV
+        log = procs.tail('dynamics_server', 400)
+        assert 'Fatal Python error: Segmentation fault' in log and ' in run' in log, log
+    finally:
+        procs.kill_all()
+
+
+def _catches(pid: int, sig: int) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (its SigCgt mask in /proc)."""
+    with open(f'/proc/{pid}/status') as f:
+        for line in f:
+            if line.startswith('SigCgt:'):
+                return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    return False

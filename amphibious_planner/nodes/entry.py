@@ -21,9 +21,11 @@ steady-clock watchdog included (a stop published up to 1 s late).  Asynchronous,
 ignore the variable.  The nodes that publish large clouds stay synchronous: for them the
 hand-over cost latency.
 
-Two debugging aids that cost nothing while the node runs: ``kill -USR1 <pid>`` prints the
-stack of every thread, and a stop that takes longer than :data:`SLOW_STOP_S` (a DDS
-participant that will not go away) prints them too instead of hanging silently.
+Three debugging aids that cost nothing while the node runs: ``kill -USR1 <pid>`` prints the
+stack of every thread, a stop that takes longer than :data:`SLOW_STOP_S` (a DDS participant
+that will not go away) prints them too instead of hanging silently, and so does a crash
+inside a compiled library (SIGSEGV, SIGABRT: Fast DDS's participant deletion can fault when
+another process on the host was killed a moment before; docs/design.md, "Known limits").
 """
 
 import faulthandler
@@ -65,6 +67,7 @@ def run(make_node: Callable[[], Node], args=None, publish_async: bool = False) -
 
     ``publish_async``: ask Fast DDS for its asynchronous publication mode (see above).
     """
+    faulthandler.enable(all_threads=True)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     if publish_async:
         os.environ.setdefault(PUBLICATION_MODE_ENV, 'ASYNCHRONOUS')
