@@ -241,24 +241,33 @@ def fit_residuals(points: np.ndarray, starts: np.ndarray, centres: np.ndarray,
 
 def _fitted_groups(means: np.ndarray, labels: np.ndarray, dims: int, largest: float):
     """
-    Sort the voxel means by group and fit each.
+    Sort the voxel means by group and fit each that may be tracked.
 
     :return: (order, starts, ends, centres, radii, extent, bad): ``means[order]`` has
         each group's means together, from ``starts`` to ``ends``; ``extent`` its largest
         side, m; ``bad`` it bends but fits no circle or sphere (:data:`FIT_RESIDUAL`).
+        Only groups within ``largest`` and of :data:`MIN_VOXELS` are fitted (the walls
+        and rock faces, most of the points, are structure anyway): the others' centre and
+        radius are NaN, and they are not ``bad``.
     """
     order = np.argsort(labels, kind='stable')
     cuts = np.flatnonzero(np.diff(labels[order])) + 1
     starts, ends = np.append(0, cuts), np.append(cuts, len(order))
     ordered = means[order]
-    flat = ordered[:, :dims]
-    centres, radii, bent = round_fits(flat, starts, largest)
     extent = (np.maximum.reduceat(ordered, starts, axis=0) -
               np.minimum.reduceat(ordered, starts, axis=0)).max(axis=1)
-    # what bends but is not round, among those small enough to track (wider ones are
-    # structure anyway): two objects in one group, or structure
-    bad = bent & (extent <= largest) & \
-        (fit_residuals(flat, starts, centres, radii) > FIT_RESIDUAL)
+    n = ends - starts
+    fitted = (extent <= largest) & (n >= MIN_VOXELS)
+    centres = np.full((len(starts), dims), np.nan)
+    radii = np.full(len(starts), np.nan)
+    bad = np.zeros(len(starts), dtype=bool)
+    if fitted.any():
+        flat = ordered[np.repeat(fitted, n), :dims]
+        first = np.append(0, np.cumsum(n[fitted])[:-1])
+        c, r, bent = round_fits(flat, first, largest)
+        centres[fitted], radii[fitted] = c, r
+        # what bends but is not round: two objects in one group, or structure
+        bad[fitted] = bent & (fit_residuals(flat, first, c, r) > FIT_RESIDUAL)
     return order, starts, ends, centres, radii, extent, bad
 
 
