@@ -36,6 +36,8 @@ ESCAPE_TIE_BREAK = 1e-3
 #: How much farther out than now an escaping candidate must end, and how little a turn on
 #: the spot may move, m.
 ESCAPE_STEP = 1e-3
+#: Movers whose predicted clearance PredictedClearanceCritic._least takes in one pass.
+MOVERS_PER_PASS = 4
 
 
 @dataclass(frozen=True)
@@ -286,25 +288,29 @@ class PredictedClearanceCritic(Critic):
         :param cols: the points, a (K, T) array per coordinate; point k of step i is at
             t_i = (i + 1) dt and tested against each mover j at c_j + v_j t_i.
         :param centres: (N, D) the c_j, in the frame of ``cols``.
-        Per mover the squared distances of every point at its time, their least per
-        rollout, and only then a square root: a mover costs 3 D passes over (K, T).
+        The squared distances of every point at its time, their least per rollout, and
+        only then a square root: a mover costs 3 D passes over (K, T).  Movers are taken
+        :data:`MOVERS_PER_PASS` at a time, as (n, K, T) arrays: fewer calls, and small
+        enough to stay in cache (8 movers at once was slower under water).
         """
         m = self.movers
+        dims = len(cols)
         t = self.dt * np.arange(1, cols[0].shape[1] + 1, dtype=float)
+        # (N, D, T): each mover's centre at each step
+        at = (centres[:, :, None] + m.velocities[:, :dims, None] * t[None, None, :]
+              ).astype(np.float32)
+        reach = m.radii + self.radius
         out = None
-        buf = np.empty_like(cols[0])
-        for c, v, r in zip(centres, m.velocities, m.radii):
+        for lo in range(0, len(centres), MOVERS_PER_PASS):
+            hi = lo + MOVERS_PER_PASS
             sq = None
-            for k, col in enumerate(cols):      # per coordinate: no (K, T, D) temporaries
-                at = (c[k] + t * v[k]).astype(np.float32)
-                g = np.subtract(col, at[None, :], out=buf if sq is not None else None)
+            for k, col in enumerate(cols):      # per coordinate: no (n, K, T, D) temporaries
+                g = col[None, :, :] - at[lo:hi, k, None, :]
                 g *= g
-                if sq is None:
-                    sq = g
-                else:
-                    sq += g
-            d = np.sqrt(sq.min(axis=1).astype(float))
-            d -= r + self.radius
+                sq = g if sq is None else np.add(sq, g, out=sq)
+            d = np.sqrt(sq.min(axis=2).astype(float))
+            d -= reach[lo:hi, None]
+            d = d.min(axis=0)
             out = d if out is None else np.minimum(out, d, out=out)
         return out
 
