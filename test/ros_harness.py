@@ -35,6 +35,15 @@ def fresh_domain() -> int:
             return d
 
 
+def proc_status(pid: int, key: str) -> Optional[str]:
+    """Return field ``key`` of ``/proc/<pid>/status`` (its first word), or None."""
+    with open(f'/proc/{pid}/status') as f:
+        for line in f:
+            if line.startswith(key + ':'):
+                return line.split()[1]
+    return None
+
+
 def ros_env(domain: int) -> Dict[str, str]:
     """Return the environment of a child process confined to this machine and domain."""
     env = dict(os.environ)

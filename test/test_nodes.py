@@ -22,7 +22,8 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_harness import executable, fresh_domain, InProcess, Processes, ros_env
+from ros_harness import (executable, fresh_domain, InProcess, proc_status, Processes,
+                         ros_env)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, LaserScan, PointCloud2
 from std_msgs.msg import String
@@ -693,8 +694,5 @@ def test_a_node_prints_its_stacks_on_usr1_and_when_it_crashes(tmp_path):
 
 def _catches(pid: int, sig: int) -> bool:
     """Whether process ``pid`` has a handler for ``sig`` (its SigCgt mask in /proc)."""
-    with open(f'/proc/{pid}/status') as f:
-        for line in f:
-            if line.startswith('SigCgt:'):
-                return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
-    return False
+    mask = proc_status(pid, 'SigCgt')
+    return mask is not None and bool(int(mask, 16) >> (sig - 1) & 1)

@@ -19,6 +19,7 @@ import json
 
 from loop_harness import loop_context, Recorder, run_until, SHORT_CROSSING
 import pytest
+from ros_harness import proc_status
 
 RTF = 8.0
 WALL_LIMIT_S = 1200.0           # a loop slower than real time over the whole round: stalled
@@ -35,11 +36,8 @@ def loop(tmp_path):
 
 
 def rss_mb(pid: int) -> float:
-    with open(f'/proc/{pid}/status') as f:
-        for line in f:
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1]) / 1024.0
-    return float('nan')
+    kb = proc_status(pid, 'VmRSS')
+    return float('nan') if kb is None else int(kb) / 1024.0
 
 
 def test_soak_four_goals_across_the_shore(loop, tmp_path):
