@@ -67,7 +67,8 @@ def test_odometry_and_obstacle_loss_stop_the_robot_and_it_resumes(loop):
     procs = start(rtf=2.0)
     rec = Recorder(ros, '', (12.0, 4.0, -1.5))
     assert run_until(ros, rec, procs, lambda: rec.statuses[-3:] == ['tracking'] * 3 and
-                     rec.now() > 15.0, 90)
+                     rec.now() > 15.0, 90), \
+        (rec.statuses[-5:], rec.now(), len(rec.odom_t), len(rec.cmds), procs.tail('planner'))
     client = AsyncParameterClient(rec.node, 'fish_sim')
     assert client.wait_for_services(timeout_sec=10.0)
     fut = client.set_parameters([Parameter('publish_odom', Parameter.Type.BOOL, False)])
