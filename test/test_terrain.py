@@ -233,6 +233,41 @@ def test_the_closed_form_eigen_solution_matches_numpy():
     np.testing.assert_allclose(np.abs(vec[:50, 2]), 1.0, atol=1e-9)
 
 
+def test_the_dense_and_the_sorted_cube_index_give_the_same_normals(monkeypatch):
+    # a ping's slope with a boulder on it: the dense index (some 20 000 cubes) and the
+    # sorted one it falls back to beyond DENSE_CUBES find the same up-facing returns
+    pts, sensor, _ = _slope_with_boulder(np.random.default_rng(5), 10.0)
+    dense = terrain.upward_facing(pts, sensor, TP)
+    monkeypatch.setattr(terrain, 'DENSE_CUBES', 0)
+    assert 0.2 < dense.mean() < 1.0
+    np.testing.assert_array_equal(terrain.upward_facing(pts, sensor, TP), dense)
+
+
+@pytest.mark.parametrize('shape', [(7, 12), (150, 9)])
+def test_box_sums_and_plane_fits_match_their_direct_forms(shape):
+    # a ping's grid (band matrices) and a larger one (a summed-area table)
+    rng = np.random.default_rng(4)
+    grids = rng.normal(size=(2, *shape))
+    half = 2
+    direct = np.zeros_like(grids)
+    for i in range(shape[0]):
+        for j in range(shape[1]):
+            direct[:, i, j] = grids[:, max(i - half, 0):i + half + 1,
+                                    max(j - half, 0):j + half + 1].sum(axis=(1, 2))
+    np.testing.assert_allclose(terrain._box_sums(grids, half), direct, atol=1e-11)
+    # the plane through noisy heights, against least squares; columns in a line: none
+    i, j = rng.uniform(0, 8, 30), rng.uniform(0, 8, 30)
+    z = 0.3 - 0.2 * i + 0.05 * j + rng.normal(0.0, 0.01, 30)
+    coef = np.linalg.lstsq(np.stack([np.ones(30), i, j], axis=1), z, rcond=None)[0]
+    terms = (np.ones(30), i, j, z, i * i, i * j, j * j, i * z, j * z)
+    sums = [np.array([v.sum()]) for v in terms]
+    np.testing.assert_allclose(terrain._plane_at(*sums, np.array([2.0]), np.array([5.0])),
+                               coef[0] + 2.0 * coef[1] + 5.0 * coef[2], atol=1e-12)
+    terms = (np.ones(30), i, 2 * i, z, i * i, 2 * i * i, 4 * i * i, i * z, 2 * i * z)
+    line = [np.array([v.sum()]) for v in terms]
+    assert np.isnan(terrain._plane_at(*line, np.array([2.0]), np.array([5.0])))[0]
+
+
 def _slope_with_boulder(rng, x_far: float):
     """Return a 0.5 slope off a shore at x = 6 (1 cm noise) and a boulder half sunk in it."""
     xs, ys = np.meshgrid(np.arange(6.5, x_far, 0.05), np.arange(-2.0, 2.0, 0.05),

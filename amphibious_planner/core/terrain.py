@@ -31,7 +31,7 @@ import math
 from typing import Optional, Tuple
 
 import numpy as np
-from scipy.ndimage import label, uniform_filter
+from scipy.ndimage import label
 
 from .parameters import spec_defaults, TERRAIN_SPECS
 
@@ -232,35 +232,76 @@ def _level_bumps(height: np.ndarray, floor: np.ndarray, cell: float,
     bump = np.zeros((n, m), dtype=bool)
     if not floor.any() or min(n, m) < 3:
         return height, bump
-    w = 2 * int(math.ceil(BUMP_WINDOW_M / cell)) + 1
-    ii, jj = np.meshgrid(np.arange(n, dtype=float), np.arange(m, dtype=float), indexing='ij')
+    half = int(math.ceil(BUMP_WINDOW_M / cell))
+    ii = np.broadcast_to(np.arange(n, dtype=float)[:, None], (n, m))
+    jj = np.broadcast_to(np.arange(m, dtype=float)[None, :], (n, m))
     seen = np.isfinite(height)
     z = np.where(floor, height, 0.0)
+    terms = np.stack([np.ones((n, m)), ii, jj, z, ii * ii, ii * jj, jj * jj, ii * z, jj * z])
     use = floor
     fit = np.full(n * m, np.nan)
     for _ in range(2):
-        mk = use.astype(float)
-        sums = [uniform_filter(t, size=w, mode='constant').ravel() * (w * w)
-                for t in (mk, mk * ii, mk * jj, mk * z, mk * ii * ii, mk * ii * jj,
-                          mk * jj * jj, mk * ii * z, mk * jj * z)]
+        sums = _box_sums(np.where(use, terms, 0.0), half).reshape(9, -1)
         s1, si, sj, sz, sii, sij, sjj, siz, sjz = sums
         rows = np.flatnonzero(seen.ravel() & (s1 >= 5.5))
-        a = np.stack([s1[rows], si[rows], sj[rows], si[rows], sii[rows], sij[rows],
-                      sj[rows], sij[rows], sjj[rows]], axis=1).reshape(-1, 3, 3)
-        b = np.stack([sz[rows], siz[rows], sjz[rows]], axis=1)
-        ok = np.abs(np.linalg.det(a)) > 1e-6 * np.maximum(s1[rows], 1.0) ** 3
-        rows, a, b = rows[ok], a[ok], b[ok]
         fit[:] = np.nan
         if len(rows):
-            coef = np.linalg.solve(a, b[:, :, None])[:, :, 0]
-            fit[rows] = coef[:, 0] + coef[:, 1] * ii.ravel()[rows] + \
-                coef[:, 2] * jj.ravel()[rows]
+            fit[rows] = _plane_at(*(t[rows] for t in sums), ii.ravel()[rows],
+                                  jj.ravel()[rows])
         with np.errstate(invalid='ignore'):
             bump = seen & (height - fit.reshape(n, m) > band)
         if not (bump & floor).any():
             break
         use = floor & ~bump
     return np.where(bump, fit.reshape(n, m), height), bump
+
+
+def _plane_at(s1, si, sj, sz, sii, sij, sjj, siz, sjz, i, j) -> np.ndarray:
+    """
+    Evaluate at (i, j) the least-squares planes z = c0 + c1 i + c2 j of column sums.
+
+    Each argument is (K,): the count, the sums of i, j, z, i i, i j, j j, i z and j z of
+    the columns a plane is fitted to.  The normal equations are solved in closed form
+    (the symmetric 3 x 3 matrix's cofactors); NaN where the matrix is near singular
+    (the columns in a line): ``|det| <= 1e-6 max(count, 1)^3``.
+    """
+    c00, c01, c02 = sii * sjj - sij * sij, sij * sj - si * sjj, si * sij - sii * sj
+    c11, c12, c22 = s1 * sjj - sj * sj, si * sj - s1 * sij, s1 * sii - si * si
+    det = s1 * c00 + si * c01 + sj * c02
+    ok = np.abs(det) > 1e-6 * np.maximum(s1, 1.0) ** 3
+    safe = np.where(ok, det, 1.0)
+    c0 = (c00 * sz + c01 * siz + c02 * sjz) / safe
+    c1 = (c01 * sz + c11 * siz + c12 * sjz) / safe
+    c2 = (c02 * sz + c12 * siz + c22 * sjz) / safe
+    return np.where(ok, c0 + c1 * i + c2 * j, np.nan)
+
+
+#: Largest rows + columns :func:`_box_sums` sums with band matrices (a ping's some 90).
+BAND_SUMS_MAX = 128
+
+
+def _box_sums(grids: np.ndarray, half: int) -> np.ndarray:
+    """
+    Sum grids over the square of ``2 half + 1`` cells around each cell (a box filter).
+
+    ``grids`` is (K, n, m); cells off the grid count nothing; returns (K, n, m).  For a
+    ping's grid as products with band matrices of ones (one matrix product per
+    axis, in BLAS; a third quicker than a box filter per grid for the bottom's nine sums),
+    for grids of more than :data:`BAND_SUMS_MAX` rows and columns, whose products grow
+    with the cube of the side, from a summed-area table.
+    """
+    k, n, m = grids.shape
+    if n + m <= BAND_SUMS_MAX:
+        rows, cols = (np.abs(np.arange(s)[:, None] - np.arange(s)[None, :]) <= half
+                      for s in (n, m))
+        return rows.astype(float) @ grids @ cols.astype(float)
+    w = 2 * half + 1
+    # table[:, a, b]: the sum of the zero-padded grids' first a rows and b columns
+    table = np.zeros((k, n + w, m + w))
+    table[:, half + 1:half + 1 + n, half + 1:half + 1 + m] = grids
+    np.cumsum(table, axis=1, out=table)
+    np.cumsum(table, axis=2, out=table)
+    return table[:, w:, w:] - table[:, :n, w:] - table[:, w:, :m] + table[:, :n, :m]
 
 
 def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
@@ -274,14 +315,14 @@ def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
     front); it faces up when its z component exceeds that of the steepest floor.  Where the
     neighbourhood does not span a surface (fewer than five returns, or all in a line: a
     lone row of beams far out on the bottom) the normal is unknown and a return counts as
-    up-facing when it lies below the sensor.  Sums of moments per cube make this linear in
-    the returns: about 5 ms for a ping of 1 600 returns on the 2-core bench machine.
+    up-facing when it lies below the sensor.  Sums of moments per cube, and the cubes'
+    neighbours looked up in :func:`_cubes`'s dense index, make this linear in the returns.
     """
     pts = np.asarray(points, float).reshape(-1, 3)
     below = pts[:, 2] < sensor[2]
     if len(pts) < 4:
         return below
-    cube, inverse, width = _cubes(pts, params.floor_cell)
+    cube, inverse, width, index = _cubes(pts, params.floor_cell)
     centred = pts - pts.mean(axis=0)
     x, y, z = centred.T
     moments = (np.ones(len(pts)), x, y, z, x * x, x * y, x * z, y * y, y * z, z * z)
@@ -290,8 +331,8 @@ def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
     offsets = ((np.arange(-1, 2)[:, None, None] * width[1] + np.arange(-1, 2)[None, :, None])
                * width[2] + np.arange(-1, 2)[None, None, :]).ravel()
     other = (cube[:, None] + offsets[None, :]).ravel()          # (M * 27,)
-    at = np.minimum(np.searchsorted(cube, other), len(cube) - 1)
-    there = cube[at] == other
+    at = index(other)
+    there = at >= 0
     # each cube's run lists its occupied neighbours (itself among them, so no run is
     # empty) in the offsets' order; the runs' sums are the neighbourhoods' moments
     starts = np.zeros(len(cube), dtype=np.int64)
@@ -312,14 +353,39 @@ def upward_facing(points: np.ndarray, sensor: np.ndarray, params: TerrainParams
     return np.where(planar, normal[:, 2] >= steepest - 0.15, below)
 
 
+#: Most cubes :func:`_cubes` indexes with a dense array (a sonar's ping spans some 20 000).
+DENSE_CUBES = 1 << 22
+
+
 def _cubes(pts: np.ndarray, cell: float):
-    """Return (sorted keys of the occupied cubes, each point's cube, the key strides)."""
+    """
+    Bin points into cubes of ``cell``.
+
+    :return: (sorted keys of the occupied cubes (M,), each point's cube (N,), the key
+        strides (3,), a function from keys to their cube's place in the first array, -1
+        for an empty cube).  Keys run over the points' bounding box and one empty cube
+        on every side of it, so every neighbour of an occupied cube has a key.  Up to
+        :data:`DENSE_CUBES` of them the cubes are counted in a dense array (linear in the
+        points), beyond by sorting.
+    """
     v = np.floor(pts / cell).astype(np.int64)
     v -= v.min(axis=0) - 1                      # one empty cube on every side
     width = v.max(axis=0) + 2
     key = (v[:, 0] * width[1] + v[:, 1]) * width[2] + v[:, 2]
+    volume = int(width[0]) * int(width[1]) * int(width[2])
+    if volume <= DENSE_CUBES:
+        occupied = np.zeros(volume, dtype=bool)
+        occupied[key] = True
+        cube = np.flatnonzero(occupied)
+        place = np.cumsum(occupied) - 1
+        place[~occupied] = -1
+        return cube, place[key], width, place.__getitem__
     cube, inverse = np.unique(key, return_inverse=True)
-    return cube, inverse.ravel(), width
+
+    def place_of(keys: np.ndarray) -> np.ndarray:
+        at = np.minimum(np.searchsorted(cube, keys), len(cube) - 1)
+        return np.where(cube[at] == keys, at, -1)
+    return cube, inverse.ravel(), width, place_of
 
 
 def _least_spread(xx, xy, xz, yy, yz, zz):
