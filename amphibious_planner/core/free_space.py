@@ -103,6 +103,10 @@ def seen_through(points: np.ndarray, origin: np.ndarray, ends: np.ndarray, cell:
         angle, cand, covering = _nearest_in_direction(ray / length[:, None],
                                                       rel[idx] / dist[idx, None], dist[idx],
                                                       cell)
+        # a point with no beam within reach is on none (most of the memory, off the fan)
+        near = np.isfinite(angle[:, 0])
+        if not near.all():
+            idx, angle, cand = idx[near], angle[near], cand[near]
     r = dist[idx, None]
     perpendicular = r * np.sin(np.minimum(angle, 0.5 * math.pi))
     on = ((angle <= covering) | (perpendicular <= 0.5 * cell)) & (angle < 0.5 * math.pi)
