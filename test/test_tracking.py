@@ -43,6 +43,27 @@ def test_a_moving_objects_velocity_is_within_2_cm_per_s_after_2_s(params):
                                atol=0.03)
 
 
+def test_a_mover_that_bounces_back_is_followed_within_1_5_s_and_stays_a_mover(params):
+    # a post bouncing off a wall: its y velocity reverses.  A filter as smooth as a
+    # walker's speed needs takes 2.5 s to follow (0.02 m/s of the new velocity 1.5 s on);
+    # the manoeuvre test opens it, and the track stays a mover throughout
+    rng = np.random.default_rng(1)
+    tr = tracker(params)
+    c, v = np.array([1.0, 1.0]), np.array([0.03, -0.08])
+    for k in range(76):
+        t = 0.1 * k
+        if k == 60:
+            v = np.array([0.03, 0.08])
+        if k:
+            c = c + 0.1 * v
+        pts = ring(c)
+        movers = tr.track(pts + rng.normal(0.0, 0.01, pts.shape), 0.05, 0.15, True, 0.0, t)
+        if k >= 20:
+            assert len(movers) == 1, t
+    np.testing.assert_allclose(movers.velocities[0, :2], v, atol=0.02)
+    np.testing.assert_allclose(movers.centres[0, :2], c, atol=0.03)
+
+
 def test_two_objects_passing_each_other_keep_their_tracks(params):
     tr = tracker(params)
     seen = []

@@ -12,7 +12,10 @@ Candidates are matched to tracks by their centroids, nearest first
 within a gate (``tracking.max_speed`` over the time since the track was seen, or three
 standard deviations of the predicted position if less, plus the object's size: a track
 coasting out of view on a velocity it knows is not taken over by a speck beside its way),
-and each track runs a constant-velocity Kalman filter per axis.  A track
+and each track runs a constant-velocity Kalman filter per axis, smooth enough for a
+walker's wandering speed; on land a moving track whose innovations keep one sign (a post
+bouncing back) opens its filter for the new velocity (:data:`MANOEUVRE_SIGMAS`), which it
+then takes within about a second instead of two and a half.  A track
 is *moving* once it has been followed for ``tracking.confirm_s`` without its size changing
 much, its speed is at least ``tracking.min_speed`` and twice its standard deviation, and
 its points, not only its centroid, have moved: an object coming into view or seen from
@@ -58,6 +61,16 @@ MEASUREMENT_STD = 0.03
 #: Spectral density of the acceleration the constant-velocity model allows, m^2/s^3: the
 #: speed of a walker or a drifting log wanders by about 0.01 m/s in a second.
 ACCELERATION_NOISE = 1e-4
+#: A moving track's innovations, in standard deviations, are averaged per axis with this
+#: weight on the newest (an exponential mean): a turn or a reversal shows as a run of
+#: innovations of one sign long before one alone leaves its spread.
+MANOEUVRE_WEIGHT = 0.3
+#: The mean detects a manoeuvre beyond this many of its own standard deviations
+#: (sqrt(w / (2 - w)) of white innovations).
+MANOEUVRE_SIGMAS = 3.0
+#: On a manoeuvre the velocity's standard deviation is raised to at least this, m/s, so
+#: the filter takes the new velocity within about a second instead of two and a half.
+MANOEUVRE_SPEED_STD = 0.03
 #: A track is matched only to objects within this many standard deviations of its
 #: predicted position (and the fastest object's way since it was seen), plus their size.
 GATE_SIGMAS = 3.0
@@ -348,6 +361,8 @@ class ObjectTracker:
         self.p00 = np.zeros((0, dims))
         self.p01 = np.zeros((0, dims))
         self.p11 = np.zeros((0, dims))
+        self.drift = np.zeros((0, dims))        # the innovations' mean (MANOEUVRE_WEIGHT)
+        self.turned = np.zeros(0)               # when it last manoeuvred (-inf: never)
         self.radius = np.zeros(0)
         self.born = np.zeros(0)
         self.seen = np.zeros(0)
@@ -490,8 +505,8 @@ class ObjectTracker:
 
     def _keep(self, rows: np.ndarray) -> None:
         """Keep only the tracks ``rows`` (an index array), in that order."""
-        for name in ('ids', 'x', 'v', 'p00', 'p01', 'p11', 'radius', 'born', 'seen',
-                     'stamp', 'moving_since'):
+        for name in ('ids', 'x', 'v', 'p00', 'p01', 'p11', 'drift', 'turned', 'radius',
+                     'born', 'seen', 'stamp', 'moving_since'):
             setattr(self, name, getattr(self, name)[rows])
         self.history = [self.history[i] for i in rows]
 
@@ -557,8 +572,10 @@ class ObjectTracker:
             j = matched[hit]
             r = MEASUREMENT_STD ** 2
             s = self.p00[j] + r
-            k0, k1 = self.p00[j] / s, self.p01[j] / s
             innovation = objects.centres[hit] - self.x[j]
+            if dims == 2:
+                self._manoeuvres(j, innovation / np.sqrt(s), t)
+            k0, k1 = self.p00[j] / s, self.p01[j] / s
             self.x[j] += k0 * innovation
             self.v[j] += k1 * innovation
             self.p11[j] -= k1 * self.p01[j]
@@ -585,6 +602,8 @@ class ObjectTracker:
             self.p00 = np.concatenate([self.p00, np.full((n, dims), MEASUREMENT_STD ** 2)])
             self.p01 = np.concatenate([self.p01, np.zeros((n, dims))])
             self.p11 = np.concatenate([self.p11, np.full((n, dims), p.max_speed ** 2)])
+            self.drift = np.concatenate([self.drift, np.zeros((n, dims))])
+            self.turned = np.append(self.turned, np.full(n, -np.inf))
             self.radius = np.concatenate([self.radius, objects.radii[new]])
             self.born = np.append(self.born, np.full(n, t))
             self.seen = np.append(self.seen, np.full(n, t))
@@ -595,6 +614,31 @@ class ObjectTracker:
             matched[new] = first + np.arange(n)
         return matched
 
+    def _manoeuvres(self, j: np.ndarray, normalised: np.ndarray, t: float) -> None:
+        """
+        Open the filters of the moving tracks among ``j`` that manoeuvre (on land).
+
+        A constant-velocity filter as smooth as a walker's speed needs follows a post
+        that bounces back two seconds and more late.  Each moving track's innovations over
+        their spread (``normalised``, (len(j), D)) are averaged per axis
+        (:data:`MANOEUVRE_WEIGHT`); where the mean leaves :data:`MANOEUVRE_SIGMAS` of its
+        own spread the velocity's variance is raised to :data:`MANOEUVRE_SPEED_STD`
+        squared, so the next corrections take the new velocity, and the mean starts
+        again.  Tracks not moving are left alone: a static object is not given a velocity
+        to find.  Under water the sonar sees a cap of a swimmer that grows and shrinks
+        with the fan's edge, its centroid wandering in runs of one sign: no test there.
+        """
+        w = MANOEUVRE_WEIGHT
+        moving = ~np.isnan(self.moving_since[j])[:, None]
+        drift = np.where(moving, (1.0 - w) * self.drift[j] + w * normalised, 0.0)
+        turn = moving & (np.abs(drift) > MANOEUVRE_SIGMAS * math.sqrt(w / (2.0 - w)))
+        self.drift[j] = np.where(turn, 0.0, drift)
+        if turn.any():
+            rows, axes = np.nonzero(turn)
+            self.p11[j[rows], axes] = np.maximum(self.p11[j[rows], axes],
+                                                 MANOEUVRE_SPEED_STD ** 2)
+            self.turned[j[rows]] = t
+
     def _moving(self, matched: np.ndarray, means: List[np.ndarray], t: float) -> np.ndarray:
         """
         Tell which of the objects (their track rows ``matched``) move: (O,) bool.
@@ -602,12 +646,15 @@ class ObjectTracker:
         A track followed for ``confirm_s`` whose speed is at least ``min_speed`` and twice
         its standard deviation is a candidate; a candidate moves when its size held and its
         points moved (:meth:`_is_moving`), or when it has been moving for ``confirm_s``.
+        One that manoeuvred within ``confirm_s`` needs its speed to be ``min_speed`` only:
+        the spread its filter was opened to is no sign that it stopped.
         """
         p = self.params
         speed = np.sqrt((self.v[matched] ** 2).sum(axis=1))
         std = np.sqrt(np.maximum(self.p11[matched].max(axis=1, initial=0.0), 0.0))
+        turning = t - self.turned[matched] <= p.confirm_s
         moving = (t - self.born[matched] >= p.confirm_s) & (speed >= p.min_speed) & \
-            (speed >= 2.0 * std)
+            ((speed >= 2.0 * std) | turning)
         # a track confirmed moving stays so on its velocity alone (seen in part, at the
         # edge of the view, its size changes)
         held = self._confirmed(self.moving_since[matched], t)
