@@ -45,8 +45,8 @@ def test_a_moving_objects_velocity_is_within_2_cm_per_s_after_2_s(params):
 
 def test_a_mover_that_bounces_back_is_followed_within_1_5_s_and_stays_a_mover(params):
     # a post bouncing off a wall: its y velocity reverses.  A filter as smooth as a
-    # walker's speed needs takes 2.5 s to follow (0.02 m/s of the new velocity 1.5 s on);
-    # the manoeuvre test opens it, and the track stays a mover throughout
+    # walker's speed needs takes 2.5 s to follow (1.5 s on it has 0.02 of the new
+    # 0.08 m/s); the manoeuvre test opens it, and the track stays a mover throughout
     rng = np.random.default_rng(1)
     tr = tracker(params)
     c, v = np.array([1.0, 1.0]), np.array([0.03, -0.08])
