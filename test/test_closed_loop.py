@@ -192,22 +192,27 @@ def test_no_sim_bringup_drives_a_robot_fed_by_its_own_stack_and_restarts_a_dead_
             g.pose.position.x, g.pose.orientation.w = 2.0, 1.0
             goal.publish(g)
         node.create_timer(0.05, feed)
-        assert ros.spin_until(lambda: any(v > 0.0 for v in forward), timeout=40.0), \
-            (forward[-5:], proc.poll())
-        # a node that dies is restarted, and the robot drives on meanwhile (the planner keeps
-        # the last limits while the server is away)
-        server = child_pid(proc.pid, 'dynamics_server')
-        os.kill(server, signal.SIGKILL)
-        assert ros.spin_until(lambda: child_pid(proc.pid, 'dynamics_server') not in
-                              (None, server), timeout=15.0), proc.poll()
-        n = len(forward)
-        assert ros.spin_until(lambda: len(forward) > n + 10 and forward[-1] > 0.0, timeout=15.0)
-        ros.spin_for(2.5)       # bringup's monitor sees a status (one a second at least)
+        # checked after bringup has stopped, with what its nodes logged
+        driving = ros.spin_until(lambda: any(v > 0.0 for v in forward), timeout=40.0)
+        running = proc.poll()
+        if driving:
+            # a node that dies is restarted, and the robot drives on meanwhile (the planner
+            # keeps the last limits while the server is away)
+            server = child_pid(proc.pid, 'dynamics_server')
+            os.kill(server, signal.SIGKILL)
+            assert ros.spin_until(lambda: child_pid(proc.pid, 'dynamics_server') not in
+                                  (None, server), timeout=15.0), proc.poll()
+            n = len(forward)
+            assert ros.spin_until(lambda: len(forward) > n + 10 and forward[-1] > 0.0,
+                                  timeout=15.0)
+            ros.spin_for(2.5)   # bringup's monitor sees a status (one a second at least)
     finally:
         ros.close()
         time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
+    assert driving, (f'no forward command in 40 s: {len(forward)} commands, the last '
+                     f'{forward[-5:]}; bringup then {running}; its log:\n{err[-8000:]}')
     assert proc.returncode == 0, err[-3000:]
     summary = json.loads(out.strip().splitlines()[-1])
     assert set(summary['exit_codes']) == {'environment_detector', 'dynamics_server',
