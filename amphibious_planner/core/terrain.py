@@ -246,8 +246,9 @@ def _level_bumps(height: np.ndarray, floor: np.ndarray, cell: float,
         rows = np.flatnonzero(seen.ravel() & (s1 >= 5.5))
         fit[:] = np.nan
         if len(rows):
-            fit[rows] = _plane_at(*(t[rows] for t in sums), ii.ravel()[rows],
-                                  jj.ravel()[rows])
+            i, j = np.divmod(rows, m)
+            fit[rows] = _plane_at(*(t[rows] for t in sums), i.astype(float),
+                                  j.astype(float))
         with np.errstate(invalid='ignore'):
             bump = seen & (height - fit.reshape(n, m) > band)
         if not (bump & floor).any():

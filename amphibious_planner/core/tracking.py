@@ -625,8 +625,9 @@ class ObjectTracker:
         own spread the velocity's variance is raised to :data:`MANOEUVRE_SPEED_STD`
         squared, so the next corrections take the new velocity, and the mean starts
         again.  Tracks not moving are left alone: a static object is not given a velocity
-        to find.  Under water the sonar sees a cap of a swimmer that grows and shrinks
-        with the fan's edge, its centroid wandering in runs of one sign: no test there.
+        to find.  Not under water (the caller's choice): the sonar's cap of a swimmer
+        grows and shrinks with the fan's edge, its centroid running with it, and with
+        the test there too the ``moving`` family lost two water worlds more.
         """
         w = MANOEUVRE_WEIGHT
         moving = ~np.isnan(self.moving_since[j])[:, None]
