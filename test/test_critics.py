@@ -1,11 +1,13 @@
 """The evaluation G as critics: sets sum in order, critics reject, escape mode is a set."""
 
 from amphibious_planner.core.critics import (ClearanceCritic, Critic, CriticSet,
-                                             ESCAPE_TIE_BREAK, HeadingCritic, normalise,
+                                             ESCAPE_TIE_BREAK, HeadingCritic, MAX_HOLD_S,
+                                             normalise, PredictedClearanceCritic,
                                              Trajectories, VelocityCritic)
 from amphibious_planner.core.dynamic_window import DwaParams, plan_window, RobotState
 from amphibious_planner.core.dynamics import DynamicLimits
 from amphibious_planner.core.obstacles import ObstacleSet
+from amphibious_planner.core.tracking import Movers
 import numpy as np
 import pytest
 
@@ -105,3 +107,43 @@ def test_a_set_weights_another_set_and_normalises_only_what_asks():
     assert set(terms) == {'velocity', 'clearance', 'heading'}
     with pytest.raises(NotImplementedError):
         Critic().score(traj, ok, {})
+
+
+@pytest.mark.parametrize('planar', [True, False])
+def test_predicted_clearance_is_each_point_against_each_mover_at_its_time(planar):
+    # 8 movers and a window's worth of rollouts: more than one pass of movers in each
+    # medium (the passes' size follows the rollouts' array), checked point by point
+    rng = np.random.default_rng(3 if planar else 4)
+    dims = 2 if planar else 3
+    k, steps, n = (420, 30, 8) if planar else (550, 30, 8)
+    start = np.array([0.4, -0.2, 0.0 if planar else -1.0])
+    pos = start + np.cumsum(rng.normal(0.0, 0.03, (k, steps, 3)), axis=1)
+    if planar:
+        pos[..., 2] = 0.0
+    centres = start + rng.uniform(-1.5, 1.5, (n, 3))
+    velocities = rng.uniform(-0.2, 0.2, (n, 3))
+    velocities[0] = 0.001                       # a slow one: its hold is long
+    if planar:
+        centres[:, 2] = velocities[:, 2] = 0.0
+    radii = rng.uniform(0.05, 0.3, n)
+    movers = Movers(centres, velocities, radii)
+    traj = Trajectories(np.zeros((k, 3)), pos, np.zeros((k, steps)), np.ones((k, steps)),
+                        RobotState(start, 0.0, 0.1), np.zeros(3), LAND, planar)
+    critic = PredictedClearanceCritic(movers, 0.3, 0.05, 1.0, DT, hold_s=5.0,
+                                      hold_distance=1.0)
+    along, held = critic.clearance(traj)
+    t = DT * np.arange(1, steps + 1)
+    want = np.full(k, np.inf)
+    want_held = np.full(k, np.inf)
+    for j in range(n):
+        at = centres[j, :dims] + velocities[j, :dims] * t[:, None]           # (T, D)
+        d = np.linalg.norm(pos[:, :, :dims] - at[None], axis=2).min(axis=1)
+        want = np.minimum(want, d - radii[j] - 0.3)
+        speed = np.linalg.norm(velocities[j, :dims])
+        hold = min(max(5.0, 1.0 / speed), MAX_HOLD_S)
+        later = DT * steps + np.linspace(0.0, hold, 2001)         # 1 mm apart at most
+        way = centres[j, :dims] + velocities[j, :dims] * later[:, None]
+        gap = np.linalg.norm(pos[:, -1, None, :dims] - way[None], axis=2).min(axis=1)
+        want_held = np.minimum(want_held, gap - radii[j] - 0.3)
+    assert np.abs(along - want).max() < 1e-5          # float32 relative to the start
+    assert np.all(held <= want_held + 1e-12) and np.abs(held - want_held).max() < 1e-3

@@ -36,8 +36,9 @@ ESCAPE_TIE_BREAK = 1e-3
 #: How much farther out than now an escaping candidate must end, and how little a turn on
 #: the spot may move, m.
 ESCAPE_STEP = 1e-3
-#: Movers whose predicted clearance PredictedClearanceCritic._least takes in one pass.
-MOVERS_PER_PASS = 4
+#: Bytes of one pass's (n, T, K) float32 array in PredictedClearanceCritic._least: as
+#: many movers a pass as fit, at least one.
+PASS_BYTES = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -271,8 +272,11 @@ class PredictedClearanceCritic(Critic):
         dims = 2 if traj.planar else 3
         horizon = pos.shape[1] * self.dt
         origin = np.asarray(traj.start.position, dtype=float)[:dims]
-        # float32 relative to the robot's start: 0.1 um at 1 m, twice as fast as float64
-        cols = [(pos[:, :, k] - origin[k]).astype(np.float32) for k in range(dims)]
+        # float32 relative to the robot's start (0.1 um at 1 m, twice as fast as float64),
+        # a (T, K) array per coordinate: the least over the steps is then an elementwise
+        # minimum of whole rows, not a reduction along 30-element rows (twice as fast)
+        cols = [np.ascontiguousarray((pos[:, :, k] - origin[k]).T, dtype=np.float32)
+                for k in range(dims)]
         along = self._least(cols, self.movers.centres[:, :dims] - origin)
         if self.hold_s > 0.0 or self.hold_distance > 0.0:
             held = self._held(pos[:, -1, :dims], horizon)
@@ -285,30 +289,32 @@ class PredictedClearanceCritic(Critic):
         """
         Return the least clearance, (K,), of the rollouts' points from the movers.
 
-        :param cols: the points, a (K, T) array per coordinate; point k of step i is at
+        :param cols: the points, a (T, K) array per coordinate; point k of step i is at
             t_i = (i + 1) dt and tested against each mover j at c_j + v_j t_i.
         :param centres: (N, D) the c_j, in the frame of ``cols``.
         The squared distances of every point at its time, their least per rollout, and
-        only then a square root: a mover costs 3 D passes over (K, T).  Movers are taken
-        :data:`MOVERS_PER_PASS` at a time, as (n, K, T) arrays: fewer calls, and small
-        enough to stay in cache (8 movers at once was slower under water).
+        only then a square root: a mover costs 3 D passes over (T, K).  Movers are taken
+        as many at a time as make a (n, T, K) array of :data:`PASS_BYTES`: fewer calls,
+        and small enough for the pass's two arrays to stay in a 512 KiB L2 cache (four
+        movers' 264 KiB under water took 0.75 ms against three movers' 0.29).
         """
         m = self.movers
         dims = len(cols)
-        t = self.dt * np.arange(1, cols[0].shape[1] + 1, dtype=float)
+        t = self.dt * np.arange(1, cols[0].shape[0] + 1, dtype=float)
         # (N, D, T): each mover's centre at each step
         at = (centres[:, :, None] + m.velocities[:, :dims, None] * t[None, None, :]
               ).astype(np.float32)
         reach = m.radii + self.radius
         out = None
-        for lo in range(0, len(centres), MOVERS_PER_PASS):
-            hi = lo + MOVERS_PER_PASS
+        per_pass = max(1, PASS_BYTES // (4 * cols[0].size))
+        for lo in range(0, len(centres), per_pass):
+            hi = lo + per_pass
             sq = None
-            for k, col in enumerate(cols):      # per coordinate: no (n, K, T, D) temporaries
-                g = col[None, :, :] - at[lo:hi, k, None, :]
+            for k, col in enumerate(cols):      # per coordinate: no (n, T, K, D) temporaries
+                g = col[None, :, :] - at[lo:hi, k, :, None]
                 g *= g
                 sq = g if sq is None else np.add(sq, g, out=sq)
-            d = np.sqrt(sq.min(axis=2).astype(float))
+            d = np.sqrt(sq.min(axis=1).astype(float))
             d -= reach[lo:hi, None]
             d = d.min(axis=0)
             out = d if out is None else np.minimum(out, d, out=out)
@@ -326,16 +332,26 @@ class PredictedClearanceCritic(Critic):
         """
         m = self.movers
         dims = ends.shape[1]
-        a = m.centres[:, :dims] + horizon * m.velocities[:, :dims]          # (N, D)
-        speed = np.sqrt((m.velocities[:, :dims] ** 2).sum(axis=1))
+        v = m.velocities[:, :dims]
+        a = m.centres[:, :dims] + horizon * v                               # (N, D)
+        speed = np.sqrt((v ** 2).sum(axis=1))
         hold = np.minimum(np.maximum(self.hold_s, self.hold_distance /
                                      np.maximum(speed, 1e-9)), MAX_HOLD_S)
-        s = hold[:, None] * m.velocities[:, :dims]                          # (N, D)
-        rel = ends[:, None, :] - a[None, :, :]                              # (K, N, D)
+        s = hold[:, None] * v                                               # (N, D)
         ss = (s * s).sum(axis=1)
-        along = np.clip((rel * s[None]).sum(axis=2) / np.maximum(ss, 1e-12)[None], 0.0, 1.0)
-        gap = rel - along[:, :, None] * s[None]
-        d = np.sqrt((gap * gap).sum(axis=2)) - (m.radii + self.radius)[None, :]
+        # per coordinate, so that every array is (K, N), not (K, N, D): the same sums in
+        # the same order as over a (K, N, D) array's last axis
+        rel = [ends[:, k, None] - a[None, :, k] for k in range(dims)]      # (K, N) each
+        dot = rel[0] * s[None, :, 0]
+        for k in range(1, dims):
+            dot += rel[k] * s[None, :, k]
+        along = np.clip(dot / np.maximum(ss, 1e-12)[None, :], 0.0, 1.0)
+        gap2 = None
+        for k in range(dims):
+            g = rel[k] - along * s[None, :, k]
+            g *= g
+            gap2 = g if gap2 is None else np.add(gap2, g, out=gap2)
+        d = np.sqrt(gap2) - (m.radii + self.radius)[None, :]
         return d.min(axis=1)
 
     def now(self, traj: Trajectories) -> float:
