@@ -143,6 +143,10 @@
       hold_s: 5.0
       # A moving object's hold (tracking.hold_s) lasts at least as long as it needs to cover this much of its way (a slow one takes long to pass): the robot does not wait where a slow object will come through, m. [0 .. 20]
       hold_distance: 1.0
+      # On land, when a moving object's predicted path comes within reach of where the robot is (their sizes, dwa.safety_margin and 0.1 m) within this long, the robot heads out of its way before it comes (core/evasion.py): a robot that cannot back up and turns slowly needs that long to leave a way; 0: off, s. [0 .. 300]
+      evade_s: 25.0
+      # While the robot heads out of a moving object's way, weight of the critic that scores how far each rollout gets along the way out (with eq. 23 and the predicted clearance). [0 .. 100]
+      evade_weight: 0.3
     # Control loop rate, Hz. [0.5 .. 200] (read only: set at start-up)
     control_rate: 10.0
     # Robot radius for clearance, m. [0.01 .. 5]

@@ -38,6 +38,7 @@ from .critics import PredictedClearanceCritic
 from .drift import DriftEstimator
 from .dynamic_window import plan_window, RobotState, WindowResult
 from .dynamics import DynamicLimits
+from .evasion import AwayCritic, Evader
 from .free_space import seen_through
 from .goal_monitor import GoalMonitor
 from .guide_follower import GuideFollower
@@ -55,6 +56,7 @@ MEDIUM_UNKNOWN = 'medium_unknown'
 GOAL_REACHED = 'goal_reached'
 TRACKING = 'tracking'
 ESCAPING = 'escaping_local_minimum'
+EVADING = 'evading_moving_object'
 BRAKING = 'no_admissible_trajectory'
 UNREACHABLE = 'goal_unreachable'
 #: Of a longer gap between two planning cycles, only this much counts as planning time, s.
@@ -85,7 +87,7 @@ class PlanResult:
 class Aim:
     """Where a cycle heads: the APF's decision and the heading target the window scores."""
 
-    status: str                             # TRACKING, ESCAPING or UNREACHABLE
+    status: str                             # TRACKING, ESCAPING, EVADING or UNREACHABLE
     target: np.ndarray                      # the goal or the virtual goal in force
     heading_target: Optional[np.ndarray]    # None when the goal was given up
     virtual: Optional[np.ndarray] = None    # the virtual goal, if one is the target
@@ -141,6 +143,7 @@ class HybridPlanner:
         self.views = ObstacleViews(self.memory, self.floor)
         self.drift = DriftEstimator(config.dwa.drift_time_constant, config.dwa.drift_max_speed)
         self.tracker = ObjectTracker(config.tracking)
+        self.evader = Evader()
 
     @property
     def goal(self) -> Optional[np.ndarray]:
@@ -179,6 +182,7 @@ class HybridPlanner:
         self.floor.clear()
         self.drift.reset()
         self.tracker.reset()
+        self.evader.reset()
         self.monitor.reset_clock()
         self.clock = PlanningClock()
         self.guide.forget()
@@ -362,7 +366,16 @@ class HybridPlanner:
                                   forces=aim.forces, obstacle_points=len(obstacles),
                                   obstacle_count=obstacles.obstacle_count,
                                   goal_distance=goal_dist, escapes=self.vgm.escapes)
-        window = self._window(state, limits, obstacles, aim, planar, drift, t, movers)
+        away = None
+        if len(movers) and planar and aim.heading_target is not None:
+            away = self.evader.target(q, state.yaw, movers, cfg.robot_radius,
+                                      cfg.dwa.safety_margin, limits, obstacles,
+                                      aim.heading_target, cfg.tracking.evade_s)
+            if away is not None:
+                aim = replace(aim, status=EVADING, heading_target=away)
+        else:
+            self.evader.reset()
+        window = self._window(state, limits, obstacles, aim, planar, drift, t, movers, away)
         return PlanResult(clamp_command(window.command, limits, planar),
                           BRAKING if window.index < 0 else aim.status, medium,
                           target=aim.target, heading_target=aim.heading_target,
@@ -414,7 +427,7 @@ class HybridPlanner:
 
     def _window(self, state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
                 aim: Aim, planar: bool, drift: Optional[np.ndarray], t: float,
-                movers: Movers = NO_MOVERS) -> WindowResult:
+                movers: Movers = NO_MOVERS, away=None) -> WindowResult:
         """
         Run the dynamic window toward the aim's heading target (step 6).
 
@@ -430,6 +443,8 @@ class HybridPlanner:
                                                d.clearance_cap, d.rollout_dt,
                                                cfg.tracking.hold_s,
                                                cfg.tracking.hold_distance)),)
+            if away is not None:
+                extra += ((cfg.tracking.evade_weight, AwayCritic(state.position, away)),)
         # A rollout that passes through the target itself needs no bearing score.
         if aim.heading_target is not aim.target:
             arrive = 0.0

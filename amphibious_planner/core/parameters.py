@@ -272,6 +272,15 @@ TRACKING_SPECS: Tuple[ParamSpec, ...] = (
        "A moving object's hold (tracking.hold_s) lasts at least as long as it needs to "
        'cover this much of its way (a slow one takes long to pass): the robot does not '
        'wait where a slow object will come through, m.'),
+    _f('tracking.evade_s', 25.0, 0.0, 300.0,
+       "On land, when a moving object's predicted path comes within reach of where the "
+       'robot is (their sizes, dwa.safety_margin and 0.1 m) within this long, the robot '
+       'heads out of its way before it comes (core/evasion.py): a robot that cannot back '
+       'up and turns slowly needs that long to leave a way; 0: off, s.'),
+    _f('tracking.evade_weight', 0.3, 0.0, 100.0,
+       "While the robot heads out of a moving object's way, weight of the critic that "
+       'scores how far each rollout gets along the way out (with eq. 23 and the predicted '
+       'clearance).'),
 )
 
 #: Parameters only the offline tools use (``simulate``, ``paper``, ``bench``): the point-robot

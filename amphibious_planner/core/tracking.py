@@ -117,6 +117,8 @@ class TrackingParams:
     coast_near_s: float
     hold_s: float
     hold_distance: float
+    evade_s: float
+    evade_weight: float
 
     def active(self, medium: str) -> bool:
         """Tell whether objects are tracked in ``medium`` ('land' or 'water')."""

@@ -655,7 +655,8 @@ class Planner(Node):
         now = self._now()
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: planner',
                               hardware_id='planner')
-        stopped = self._status not in ('tracking', 'escaping_local_minimum', GOAL_REACHED)
+        stopped = self._status not in ('tracking', 'escaping_local_minimum',
+                                       'evading_moving_object', GOAL_REACHED)
         # a graph check: another node commanding the same cmd_vel (a second planner in this
         # namespace, a teleop left running) interleaves its commands with ours
         writers = self.count_publishers(self._cmd.topic_name)
