@@ -275,11 +275,14 @@ def test_the_robot_yields_to_a_cylinder_crossing_its_way(params, profile):
                   params['detector'], SimulationSettings(profile=profile))
     assert on.reached and not on.collided and on.contacts == 0, on.summary()
     assert on.min_clearance_m > 0.0
-    # it let the cylinder pass: at its closest the cylinder was no longer ahead of it
-    d = on.obstacle_distances[:, 0]
-    k = int(np.argmin(d))
-    cylinder_y = world.motions[0].position(0.1 * k)[1]
-    assert cylinder_y > on.positions[k, 1] - 0.1           # it passed behind, or waited
+    # it let the cylinder pass: where the fish crosses the cylinder's track (x = 4) it is
+    # on the side the cylinder comes from, behind it
+    k = int(np.argmax(on.positions[:, 0] >= 4.0))
+    motion, t = world.motions[0], 0.1 * k
+    cylinder_y = motion.position(t)[1]
+    heading = np.sign(motion.position(t + 0.05)[1] - motion.position(t - 0.05)[1])
+    assert on.positions[k, 0] >= 4.0
+    assert np.sign(on.positions[k, 1] - cylinder_y) == -heading, (t, on.positions[k], cylinder_y)
     if profile == 'ideal':
         off = simulate(world, 'hybrid', dict(params['planner'], **{'tracking.enabled': False}),
                        params['dynamics'], params['detector'], SimulationSettings(profile=profile))
