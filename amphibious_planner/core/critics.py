@@ -223,6 +223,32 @@ class VelocityCritic(Critic):
         return np.clip(1.0 - np.abs(traj.commands[:, 0] - v_ref) / top, 0.0, 1.0)
 
 
+def segment_distances(points: np.ndarray, starts: np.ndarray,
+                      spans: np.ndarray) -> np.ndarray:
+    """
+    Return each point's distance from each segment: (K, N), m.
+
+    :param points: (K, D).
+    :param starts: (N, D) where the segments start (a mover's centre, say).
+    :param spans: (N, D) start to end (its velocity times a time).
+    """
+    dims = points.shape[1]
+    ss = (spans * spans).sum(axis=1)
+    # per coordinate, so that every array is (K, N), not (K, N, D): the same sums in the
+    # same order as over a (K, N, D) array's last axis
+    rel = [points[:, k, None] - starts[None, :, k] for k in range(dims)]  # (K, N) each
+    dot = rel[0] * spans[None, :, 0]
+    for k in range(1, dims):
+        dot += rel[k] * spans[None, :, k]
+    along = np.clip(dot / np.maximum(ss, 1e-12)[None, :], 0.0, 1.0)
+    gap2 = None
+    for k in range(dims):
+        g = rel[k] - along * spans[None, :, k]
+        g *= g
+        gap2 = g if gap2 is None else np.add(gap2, g, out=gap2)
+    return np.sqrt(gap2)
+
+
 class PredictedClearanceCritic(Critic):
     """
     Clearance from the moving objects where each will be when the rollout gets there.
@@ -337,21 +363,7 @@ class PredictedClearanceCritic(Critic):
         speed = np.sqrt((v ** 2).sum(axis=1))
         hold = np.minimum(np.maximum(self.hold_s, self.hold_distance /
                                      np.maximum(speed, 1e-9)), MAX_HOLD_S)
-        s = hold[:, None] * v                                               # (N, D)
-        ss = (s * s).sum(axis=1)
-        # per coordinate, so that every array is (K, N), not (K, N, D): the same sums in
-        # the same order as over a (K, N, D) array's last axis
-        rel = [ends[:, k, None] - a[None, :, k] for k in range(dims)]      # (K, N) each
-        dot = rel[0] * s[None, :, 0]
-        for k in range(1, dims):
-            dot += rel[k] * s[None, :, k]
-        along = np.clip(dot / np.maximum(ss, 1e-12)[None, :], 0.0, 1.0)
-        gap2 = None
-        for k in range(dims):
-            g = rel[k] - along * s[None, :, k]
-            g *= g
-            gap2 = g if gap2 is None else np.add(gap2, g, out=gap2)
-        d = np.sqrt(gap2) - (m.radii + self.radius)[None, :]
+        d = segment_distances(ends, a, hold[:, None] * v) - (m.radii + self.radius)[None, :]
         return d.min(axis=1)
 
     def now(self, traj: Trajectories) -> float:

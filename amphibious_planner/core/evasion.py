@@ -23,7 +23,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from .critics import Critic
+from .critics import Critic, segment_distances
 from .dynamics import DynamicLimits
 from .frames import wrap_angle
 from .obstacles import ObstacleSet
@@ -60,11 +60,8 @@ def closest_approach(p: np.ndarray, movers: Movers, lead_s: float) -> np.ndarray
     :param p: (2,) the place, m.
     :param lead_s: the path is the mover's constant-velocity way over this long, s.
     """
-    c, vel = movers.centres[:, :2], movers.velocities[:, :2]
-    rel = p[None, :] - c
-    s2 = np.einsum('ij,ij->i', vel, vel)
-    tc = np.clip(np.einsum('ij,ij->i', rel, vel) / np.maximum(s2, 1e-12), 0.0, lead_s)
-    return np.linalg.norm(rel - vel * tc[:, None], axis=1)
+    return segment_distances(p[None, :], movers.centres[:, :2],
+                             lead_s * movers.velocities[:, :2])[0]
 
 
 class Evader:
@@ -119,8 +116,8 @@ class Evader:
         gap = np.full(len(ang), np.inf)
         # a mover whose way never comes within the longest crawl (and its doubt) of here
         # keeps every manoeuvre clear: it changes no choice
-        reach = near + max(STEPS) + SPREAD * times[-1]
-        for n in np.flatnonzero(closest <= reach):  # (K, T) a mover: stays in the cache
+        within = near + max(STEPS) + SPREAD * times[-1]
+        for n in np.flatnonzero(closest <= within):  # (K, T) a mover: stays in the cache
             dx = x - (movers.centres[n, 0] + movers.velocities[n, 0] * times)[None, :]
             dy = y - (movers.centres[n, 1] + movers.velocities[n, 1] * times)[None, :]
             gap = np.minimum(gap, (np.sqrt(dx * dx + dy * dy) - near[n] - doubt).min(axis=1))

@@ -59,6 +59,8 @@ ESCAPING = 'escaping_local_minimum'
 EVADING = 'evading_moving_object'
 BRAKING = 'no_admissible_trajectory'
 UNREACHABLE = 'goal_unreachable'
+#: The statuses of a cycle that drives toward the goal.
+DRIVING = (TRACKING, ESCAPING, EVADING)
 #: Of a longer gap between two planning cycles, only this much counts as planning time, s.
 PLANNING_GAP_S = 1.0
 
@@ -427,12 +429,14 @@ class HybridPlanner:
 
     def _window(self, state: RobotState, limits: DynamicLimits, obstacles: ObstacleSet,
                 aim: Aim, planar: bool, drift: Optional[np.ndarray], t: float,
-                movers: Movers = NO_MOVERS, away=None) -> WindowResult:
+                movers: Movers = NO_MOVERS,
+                away: Optional[np.ndarray] = None) -> WindowResult:
         """
         Run the dynamic window toward the aim's heading target (step 6).
 
         Moving objects are kept clear of where they will be (``PredictedClearanceCritic``,
-        weighted as the static clearance).
+        weighted as the static clearance); ``away``, the heading target out of a mover's
+        way (:class:`evasion.Evader`), adds the critic of progress along it.
         """
         cfg = self.config
         extra = ()

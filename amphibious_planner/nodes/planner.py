@@ -67,7 +67,7 @@ from ..core.dynamic_window import RobotState
 from ..core.dynamics import DynamicLimits
 from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
 from ..core.free_space import scan_free_ends
-from ..core.hybrid import (clamp_command, GOAL_REACHED, HybridPlanner, PlanResult,
+from ..core.hybrid import (clamp_command, DRIVING, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
 from ..core.parameters import (PLANNER_NODE_SPECS, PLANNER_SPECS, resolve,
                                SAFETY_CRITICAL)
@@ -655,8 +655,7 @@ class Planner(Node):
         now = self._now()
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: planner',
                               hardware_id='planner')
-        stopped = self._status not in ('tracking', 'escaping_local_minimum',
-                                       'evading_moving_object', GOAL_REACHED)
+        stopped = self._status not in DRIVING + (GOAL_REACHED,)
         # a graph check: another node commanding the same cmd_vel (a second planner in this
         # namespace, a teleop left running) interleaves its commands with ours
         writers = self.count_publishers(self._cmd.topic_name)
