@@ -15,6 +15,8 @@ $(VENV)/.installed: setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet --config-settings editable_mode=compat -e '.[pypi,sim,tools,record,test]'
+	# the planner's compiled kernels, once (about 20 s; every later start loads the cache)
+	$(BIN)/python -c 'from amphibious_planner.core.jit import compile_kernels; print("kernels compiled in %.1f s" % compile_kernels())'
 	touch $@
 
 demo: setup

@@ -28,6 +28,8 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- compiles the planner's per-cycle kernels; without it they run in numpy, slower -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- matplotlib draws the offline tools' plots only (simulate and bringup with a plot, paper,
        bench); the nodes never import it.  Skip it on a robot with

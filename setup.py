@@ -23,7 +23,9 @@ ROS_PYPI = [
     'ros-jazzy-rosgraph-msgs',
     'ros-jazzy-rcl-interfaces',
 ]
-PYPI = ROS_PYPI + ['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6']
+# numba compiles the planner's per-cycle kernels (amphibious_planner.core.jit); without it
+# the same steps run in numpy, slower
+PYPI = ROS_PYPI + ['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6', 'numba>=0.59']
 # Plots of the offline tools (simulate/bringup --plot, paper, bench); a robot needs none.
 TOOLS = ['matplotlib>=3.7']
 # The physics plant of fish_sim's robot profile; pinned to one major version (MJCF and the

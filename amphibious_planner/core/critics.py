@@ -26,8 +26,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import mover_distances
 from .dynamics import DynamicLimits
 from .frames import wrap_angle
+from .jit import COMPILED
 
 #: Least forward speed the 3-D heading critic credits a candidate with, m/s (see there).
 HEADING_SURGE_FLOOR = 0.05
@@ -223,15 +225,20 @@ class VelocityCritic(Critic):
         return np.clip(1.0 - np.abs(traj.commands[:, 0] - v_ref) / top, 0.0, 1.0)
 
 
-def segment_distances(points: np.ndarray, starts: np.ndarray,
-                      spans: np.ndarray) -> np.ndarray:
+def segment_distances(points: np.ndarray, starts: np.ndarray, spans: np.ndarray,
+                      compiled: bool = COMPILED) -> np.ndarray:
     """
     Return each point's distance from each segment: (K, N), m.
 
     :param points: (K, D).
     :param starts: (N, D) where the segments start (a mover's centre, say).
     :param spans: (N, D) start to end (its velocity times a time).
+    :param compiled: with :func:`mover_distances.segment_distances` (else numpy).
     """
+    if compiled:
+        return mover_distances.segment_distances(
+            np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(starts, dtype=float),
+            np.ascontiguousarray(spans, dtype=float))
     dims = points.shape[1]
     ss = (spans * spans).sum(axis=1)
     # per coordinate, so that every array is (K, N), not (K, N, D): the same sums in the
@@ -273,6 +280,8 @@ class PredictedClearanceCritic(Critic):
     """
 
     name = 'predicted_clearance'
+    #: Test with the compiled kernels (:mod:`mover_distances`), else in numpy.
+    compiled = COMPILED
 
     def __init__(self, movers, radius: float, margin: float, cap: float, dt: float,
                  hold_s: float = 0.0, hold_distance: float = 0.0):
@@ -297,19 +306,32 @@ class PredictedClearanceCritic(Critic):
         pos = traj.positions
         dims = 2 if traj.planar else 3
         horizon = pos.shape[1] * self.dt
-        origin = np.asarray(traj.start.position, dtype=float)[:dims]
-        # float32 relative to the robot's start (0.1 um at 1 m, twice as fast as float64),
-        # a (T, K) array per coordinate: the least over the steps is then an elementwise
-        # minimum of whole rows, not a reduction along 30-element rows (twice as fast)
-        cols = [np.ascontiguousarray((pos[:, :, k] - origin[k]).T, dtype=np.float32)
-                for k in range(dims)]
-        along = self._least(cols, self.movers.centres[:, :dims] - origin)
+        m = self.movers
+        if self.compiled:
+            # (3, K, T): the window's own storage, no copy (rollout_axes)
+            along = mover_distances.least_clearance(
+                np.ascontiguousarray(pos.transpose(2, 0, 1), dtype=float), dims,
+                np.ascontiguousarray(m.centres, dtype=float),
+                np.ascontiguousarray(m.velocities, dtype=float),
+                np.asarray(m.radii + self.radius, dtype=float), self.dt)
+        else:
+            along = self._least_numpy(pos, dims, traj.start.position)
         if self.hold_s > 0.0 or self.hold_distance > 0.0:
             held = self._held(pos[:, -1, :dims], horizon)
         else:
             held = np.full(len(pos), np.inf)
         self._cache = (id(traj), along, held)
         return along, held
+
+    def _least_numpy(self, pos: np.ndarray, dims: int, start: np.ndarray) -> np.ndarray:
+        """:func:`mover_distances.least_clearance` in numpy (:meth:`_least`), from ``start``."""
+        origin = np.asarray(start, dtype=float)[:dims]
+        # float32 relative to the robot's start (0.1 um at 1 m, twice as fast as float64),
+        # a (T, K) array per coordinate: the least over the steps is then an elementwise
+        # minimum of whole rows, not a reduction along 30-element rows (twice as fast)
+        cols = [np.ascontiguousarray((pos[:, :, k] - origin[k]).T, dtype=np.float32)
+                for k in range(dims)]
+        return self._least(cols, self.movers.centres[:, :dims] - origin)
 
     def _least(self, cols: List[np.ndarray], centres: np.ndarray) -> np.ndarray:
         """
@@ -358,12 +380,19 @@ class PredictedClearanceCritic(Critic):
         """
         m = self.movers
         dims = ends.shape[1]
+        if self.compiled:
+            return mover_distances.held_clearance(
+                np.ascontiguousarray(ends, dtype=float), np.asarray(m.centres, dtype=float),
+                np.asarray(m.velocities, dtype=float),
+                np.asarray(m.radii + self.radius, dtype=float), float(horizon), self.hold_s,
+                self.hold_distance, MAX_HOLD_S)
         v = m.velocities[:, :dims]
         a = m.centres[:, :dims] + horizon * v                               # (N, D)
         speed = np.sqrt((v ** 2).sum(axis=1))
         hold = np.minimum(np.maximum(self.hold_s, self.hold_distance /
                                      np.maximum(speed, 1e-9)), MAX_HOLD_S)
-        d = segment_distances(ends, a, hold[:, None] * v) - (m.radii + self.radius)[None, :]
+        d = segment_distances(ends, a, hold[:, None] * v, self.compiled) - \
+            (m.radii + self.radius)[None, :]
         return d.min(axis=1)
 
     def now(self, traj: Trajectories) -> float:

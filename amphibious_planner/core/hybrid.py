@@ -43,6 +43,7 @@ from .free_space import seen_through
 from .goal_monitor import GoalMonitor
 from .guide_follower import GuideFollower
 from .improved_field import improved_forces, VirtualGoalManager
+from .jit import compile_kernels
 from .navigation_field import GuidePath, ObstacleMemory
 from .obstacle_views import ObstacleViews
 from .obstacles import ObstacleSet
@@ -129,6 +130,7 @@ class HybridPlanner:
     """
 
     def __init__(self, config: PlannerConfig, use_apf: bool = True):
+        compile_kernels()               # now, not in the first cycle (once per process)
         self.config = config
         self.use_apf = use_apf
         self.monitor = GoalMonitor()

@@ -48,13 +48,16 @@ for a mover for a moment would vanish.)
 from collections import deque
 from dataclasses import dataclass
 import math
+from operator import itemgetter
 from typing import Deque, List, Optional, Tuple
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .jit import COMPILED
 from .obstacles import group_obstacles, voxel_means
 from .parameters import spec_defaults, TRACKING_SPECS
+from .tracking_kernels import candidates, correct_tracks, match_nearest, predict_tracks
 
 #: Standard deviation of an object's centroid as measured, m (voxel means, partial views).
 MEASUREMENT_STD = 0.03
@@ -326,6 +329,60 @@ def _farthest(p: np.ndarray, centre: np.ndarray, gid: np.ndarray,
     return np.lexsort((-d, gid))[first]
 
 
+def _candidates(sub: np.ndarray, voxel: float, merge: float, dims: int,
+                largest: float) -> '_Objects':
+    """
+    Return the candidate objects of finite points, in numpy (:mod:`tracking_kernels`).
+
+    The reference form of :func:`~amphibious_planner.core.tracking_kernels.candidates`,
+    and what runs where numba does not import.
+    """
+    means, _ = voxel_means(sub, voxel)
+    labels = group_obstacles(means, merge)
+    order, starts, ends, centres, radii, extent, bad = _fitted_groups(means, labels, dims,
+                                                                      largest)
+    split = bad & (ends - starts >= 2 * MIN_VOXELS)
+    if split.any():
+        # two objects side by side (a post passing another) in one group: cut in two,
+        # the halves fitted again, the other groups as they were
+        n = ends - starts
+        members = order[np.repeat(split, n)]
+        halves = _split_pairs(means[members, :dims], n[split])
+        o2, s2, e2, c2, r2, x2, b2 = _fitted_groups(means[members], halves, dims,
+                                                    largest)
+        kept = ~split
+        order = np.concatenate([order[np.repeat(kept, n)], members[o2]])
+        ends = np.cumsum(np.concatenate([n[kept], e2 - s2]))
+        starts = np.append(0, ends[:-1])
+        centres = np.concatenate([centres[kept], c2])
+        radii = np.concatenate([radii[kept], r2])
+        extent = np.concatenate([extent[kept], x2])
+        bad = np.concatenate([bad[kept], b2])
+    ordered = means[order]
+    radii += 0.5 * voxel
+    # the rest is structure, or too little to tell (a stray return, a speck of bottom)
+    keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest) &
+                          (ends - starts >= MIN_VOXELS) & ~bad)
+    return _Objects(centres[keep], radii[keep],
+                    [ordered[starts[g]:ends[g], :dims] for g in keep])
+
+
+def _match_nearest(centres: np.ndarray, radii: np.ndarray, tracks: np.ndarray,
+                   reach: np.ndarray, track_radii: np.ndarray) -> np.ndarray:
+    """:func:`~amphibious_planner.core.tracking_kernels.match_nearest` in numpy."""
+    d = np.sqrt(((centres[:, None, :] - tracks[None, :, :]) ** 2).sum(axis=2))
+    gate = reach[None, :] + 0.5 * np.maximum(radii[:, None], track_radii[None, :])
+    ii, jj = np.nonzero(d <= gate)
+    first = np.argsort(d[ii, jj], kind='stable')
+    matched = np.full(len(centres), -1, dtype=np.int64)
+    used = set()
+    for i, j in zip(ii[first].tolist(), jj[first].tolist()):
+        if matched[i] < 0 and j not in used:
+            matched[i] = j
+            used.add(j)
+    return matched
+
+
 @dataclass(frozen=True)
 class _Objects:
     """The candidate objects of one cloud (:meth:`ObjectTracker._objects`)."""
@@ -350,6 +407,9 @@ class ObjectTracker:
 
     def __init__(self, params: TrackingParams):
         self.params = params
+        #: Find the objects with the compiled kernels (:mod:`tracking_kernels`), or in
+        #: numpy (:func:`_candidates`, where numba does not import).
+        self.compiled = COMPILED
         self._next = 0
         self.reset()
 
@@ -437,8 +497,16 @@ class ObjectTracker:
 
         The cloud (within ``reach`` of ``centre``, if given) is reduced to voxel means once;
         the means are grouped as the obstacle set groups (cells of ``merge``) and fitted
-        all together (:func:`round_fits`).
+        (:func:`round_fits`): compiled (:mod:`tracking_kernels`), or in numpy
+        (:func:`_candidates`).
         """
+        largest = self.params.max_object_size
+        if self.compiled:
+            where = np.full(3, height) if centre is None else np.array(centre, dtype=float)
+            where[2] = height if dims == 2 else where[2]     # land: at the robot's height
+            return _Objects(*candidates(pts, where, reach if centre is not None else math.inf,
+                                        voxel, merge, dims, largest, MIN_VOXELS,
+                                        FIT_RESIDUAL, FLAT, SPLIT_ROUNDS))
         near = np.isfinite(pts).all(axis=1)
         if centre is not None and math.isfinite(reach):
             g = pts[:, :dims] - centre[None, :dims]
@@ -451,35 +519,7 @@ class ObjectTracker:
         if dims == 2:
             sub = sub.copy()
             sub[:, 2] = height
-        means, _ = voxel_means(sub, voxel)
-        labels = group_obstacles(means, merge)
-        largest = self.params.max_object_size
-        order, starts, ends, centres, radii, extent, bad = _fitted_groups(means, labels, dims,
-                                                                          largest)
-        split = bad & (ends - starts >= 2 * MIN_VOXELS)
-        if split.any():
-            # two objects side by side (a post passing another) in one group: cut in two,
-            # the halves fitted again, the other groups as they were
-            n = ends - starts
-            members = order[np.repeat(split, n)]
-            halves = _split_pairs(means[members, :dims], n[split])
-            o2, s2, e2, c2, r2, x2, b2 = _fitted_groups(means[members], halves, dims,
-                                                        largest)
-            kept = ~split
-            order = np.concatenate([order[np.repeat(kept, n)], members[o2]])
-            ends = np.cumsum(np.concatenate([n[kept], e2 - s2]))
-            starts = np.append(0, ends[:-1])
-            centres = np.concatenate([centres[kept], c2])
-            radii = np.concatenate([radii[kept], r2])
-            extent = np.concatenate([extent[kept], x2])
-            bad = np.concatenate([bad[kept], b2])
-        ordered = means[order]
-        radii += 0.5 * voxel
-        # the rest is structure, or too little to tell (a stray return, a speck of bottom)
-        keep = np.flatnonzero((extent <= largest) & (2.0 * radii <= largest) &
-                              (ends - starts >= MIN_VOXELS) & ~bad)
-        return _Objects(centres[keep], radii[keep],
-                        [ordered[starts[g]:ends[g], :dims] for g in keep])
+        return _candidates(sub, voxel, merge, dims, largest)
 
     def _coasts(self) -> np.ndarray:
         """
@@ -497,6 +537,10 @@ class ObjectTracker:
 
     def _predict(self, t: float) -> None:
         """Move every track's filter on to ``t`` (constant velocity)."""
+        if self.compiled:
+            predict_tracks(self.x, self.v, self.p00, self.p01, self.p11, self.stamp, float(t),
+                           ACCELERATION_NOISE)
+            return
         dt = np.maximum(t - self.stamp, 0.0)[:, None]
         q = ACCELERATION_NOISE
         self.x = self.x + dt * self.v
@@ -504,6 +548,15 @@ class ObjectTracker:
         self.p01 = self.p01 + dt * self.p11 + q * dt * dt / 2.0
         self.p11 = self.p11 + q * dt
         self.stamp = np.maximum(self.stamp, t)
+
+    def _correct(self, j: np.ndarray, innovation: np.ndarray, s: np.ndarray) -> None:
+        """Correct the tracks ``j`` by their ``innovation`` (variance ``s``), in numpy."""
+        k0, k1 = self.p00[j] / s, self.p01[j] / s
+        self.x[j] += k0 * innovation
+        self.v[j] += k1 * innovation
+        self.p11[j] -= k1 * self.p01[j]
+        self.p01[j] -= k0 * self.p01[j]
+        self.p00[j] -= k0 * self.p00[j]
 
     def _keep(self, rows: np.ndarray) -> None:
         """Keep only the tracks ``rows`` (an index array), in that order."""
@@ -540,23 +593,20 @@ class ObjectTracker:
             self._keep(alive)
         matched = np.full(len(objects), -1, dtype=np.int64)
         if len(objects) and len(self.ids):
-            # every object against every track at once; nearest pairs first within the gate
-            d = np.sqrt(((objects.centres[:, None, :] - self.x[None, :, :]) ** 2).sum(axis=2))
+            # every object against every track; nearest pairs first within the gate:
             # within the way the fastest object goes in the time unseen, and within
             # GATE_SIGMAS of the predicted position's spread: a track that knows its
             # velocity is not taken over by a speck beside where it should be
             sigma = np.sqrt(self.p00.max(axis=1) + MEASUREMENT_STD ** 2)
             reach = np.minimum(p.max_speed * np.maximum(t - self.seen, 0.1),
                                GATE_SIGMAS * sigma)
-            gate = reach[None, :] + 0.5 * np.maximum(objects.radii[:, None],
-                                                     self.radius[None, :])
-            ii, jj = np.nonzero(d <= gate)
-            used = set()
-            for k in np.argsort(d[ii, jj], kind='stable'):
-                i, j = int(ii[k]), int(jj[k])
-                if matched[i] < 0 and j not in used:
-                    matched[i] = j
-                    used.add(j)
+            if self.compiled:
+                matched = match_nearest(np.ascontiguousarray(objects.centres, dtype=float),
+                                        np.asarray(objects.radii, dtype=float), self.x,
+                                        np.asarray(reach, dtype=float), self.radius)
+            else:
+                matched = _match_nearest(objects.centres, objects.radii, self.x, reach,
+                                         self.radius)
         hit = np.flatnonzero(matched >= 0)
         if len(hit):
             # a confirmed mover seen smaller than it was (the edge of the view sweeps over
@@ -566,10 +616,13 @@ class ObjectTracker:
             held = np.flatnonzero(self._confirmed(self.moving_since[j], t)) \
                 if _narrow_view(dims) else np.zeros(0, dtype=np.int64)
             if len(held):
-                full = np.array([max(r for _, r in self.history[row].radii) for row in j[held]])
+                full = np.array([max(map(itemgetter(1), self.history[row].radii))
+                                 for row in j[held].tolist()])
                 partial = held[objects.radii[hit[held]] < PARTIAL_SIZE * full]
                 self.seen[j[partial]] = t
-                hit = np.delete(hit, partial)
+                measured = np.ones(len(hit), dtype=bool)
+                measured[partial] = False
+                hit = hit[measured]
         if len(hit):
             j = matched[hit]
             r = MEASUREMENT_STD ** 2
@@ -577,21 +630,21 @@ class ObjectTracker:
             innovation = objects.centres[hit] - self.x[j]
             if dims == 2:
                 self._manoeuvres(j, innovation / np.sqrt(s), t)
-            k0, k1 = self.p00[j] / s, self.p01[j] / s
-            self.x[j] += k0 * innovation
-            self.v[j] += k1 * innovation
-            self.p11[j] -= k1 * self.p01[j]
-            self.p01[j] -= k0 * self.p01[j]
-            self.p00[j] -= k0 * self.p00[j]
+            if self.compiled:
+                correct_tracks(j, objects.centres[hit], r, self.x, self.v, self.p00, self.p01,
+                               self.p11)
+            else:
+                self._correct(j, innovation, s)
             self.radius[j] = objects.radii[hit]
             self.seen[j] = t
-            for i, row in zip(hit, j):
+            old_radii, old_shapes = t - p.confirm_s, t - 2.0 * p.confirm_s
+            for i, row, radius in zip(hit.tolist(), j.tolist(), objects.radii[hit].tolist()):
                 h = self.history[row]
-                while h.radii and h.radii[0][0] < t - p.confirm_s:
+                while h.radii and h.radii[0][0] < old_radii:
                     h.radii.popleft()
-                h.radii.append((t, float(objects.radii[i])))
+                h.radii.append((t, radius))
                 if t - h.shapes[-1][0] >= SHAPE_KEEP_S - 1e-9:
-                    while h.shapes and h.shapes[0][0] < t - 2.0 * p.confirm_s:
+                    while h.shapes and h.shapes[0][0] < old_shapes:
                         h.shapes.popleft()
                     h.shapes.append((t, objects.means[i]))
         new = np.flatnonzero(matched < 0)

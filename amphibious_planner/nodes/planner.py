@@ -69,6 +69,7 @@ from ..core.frames import parse_sensor_transforms, quaternion_matrix, Transform
 from ..core.free_space import scan_free_ends
 from ..core.hybrid import (clamp_command, DRIVING, GOAL_REACHED, HybridPlanner, PlanResult,
                            UNREACHABLE)
+from ..core.jit import compile_kernels, COMPILED
 from ..core.parameters import (PLANNER_NODE_SPECS, PLANNER_SPECS, resolve,
                                SAFETY_CRITICAL)
 from ..core.sensor_points import SensorFrames
@@ -142,6 +143,10 @@ class Planner(Node):
         if problem:
             raise SystemExit(f'planner: invalid parameters: {problem}')
         self._config = planner_config(values)
+        seconds = compile_kernels()
+        self.get_logger().info(
+            f'compiled kernels ready in {seconds:.1f} s' if COMPILED else
+            'numba is not installed: the compiled kernels run as numpy (slower)')
         self._planner = HybridPlanner(self._config)
         try:
             mounts = parse_sensor_transforms(strings(self, 'sensor_transforms'))
