@@ -128,12 +128,14 @@ def critic(rng, n, hold=True):
                                     hold_s=2.0 if hold else 0.0, hold_distance=1.0)
 
 
-@pytest.mark.parametrize('planar', [True, False])
-def test_predicted_clearance_is_that_of_the_numpy_form(planar):
+@pytest.mark.parametrize('planar, shared', [(True, 1), (False, 1), (False, 5)])
+def test_predicted_clearance_is_that_of_the_numpy_form(planar, shared):
     rng = np.random.default_rng(11)
     for _ in range(40):
-        k, steps = rng.integers(1, 300), rng.integers(1, 40)
+        k, steps = shared * rng.integers(1, 60), rng.integers(1, 40)
         buf = rng.uniform(-3, 3, (3, k, steps))             # the window's (3, K, T) storage
+        # under water ``shared`` heave samples of one horizontal command in a row
+        buf[:2] = np.repeat(buf[:2, ::shared], shared, axis=1)
         traj = SimpleNamespace(positions=buf.transpose(1, 2, 0), planar=planar,
                                start=SimpleNamespace(position=rng.uniform(-1, 1, 3)))
         c = critic(rng, rng.integers(1, 9))

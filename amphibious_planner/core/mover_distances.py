@@ -63,8 +63,11 @@ def least_clearance(coords, dims, centres, velocities, reach, dt):
         is at t = (i + 1) dt; the first ``dims`` coordinates count (2: on land).
     :param centres: (N, 3) the movers' centres now; ``velocities`` (N, 3).
     :param reach: (N,) each mover's radius plus the robot's.
-    (Skipping the movers whose way stays farther from a rollout's box than the least
-    found so far saves nothing among movers that cross the robot's surroundings.)
+    The horizontal part of the distances is computed once for the rollouts that share
+    it (under water the window's heave samples of one surge and yaw rate: consecutive in
+    ``coords``), the same sums in the same order.  (Skipping the movers whose way stays
+    farther from a rollout's box than the least found so far saves nothing among movers
+    that cross the robot's surroundings.)
     """
     k_count, steps = coords.shape[1], coords.shape[2]
     n = centres.shape[0]
@@ -74,21 +77,32 @@ def least_clearance(coords, dims, centres, velocities, reach, dt):
             for i in range(steps):
                 at[j, d, i] = centres[j, d] + velocities[j, d] * (dt * (i + 1))
     out = np.empty(k_count)
+    flat = np.empty((n, steps))     # the horizontal part of the squared distances
     for k in range(k_count):
+        # the rollouts of one horizontal command that differ in heave only share it
+        same = k > 0
+        if same:
+            for i in range(steps):
+                if coords[0, k, i] != coords[0, k - 1, i] or \
+                        coords[1, k, i] != coords[1, k - 1, i]:
+                    same = False
+                    break
+        if not same:
+            for j in range(n):
+                for i in range(steps):
+                    gx = coords[0, k, i] - at[j, 0, i]
+                    gy = coords[1, k, i] - at[j, 1, i]
+                    flat[j, i] = gx * gx + gy * gy
         least = np.inf
         for j in range(n):
             best = np.inf
             if dims == 2:
                 for i in range(steps):
-                    gx = coords[0, k, i] - at[j, 0, i]
-                    gy = coords[1, k, i] - at[j, 1, i]
-                    best = min(best, gx * gx + gy * gy)
+                    best = min(best, flat[j, i])
             else:
                 for i in range(steps):
-                    gx = coords[0, k, i] - at[j, 0, i]
-                    gy = coords[1, k, i] - at[j, 1, i]
                     gz = coords[2, k, i] - at[j, 2, i]
-                    best = min(best, gx * gx + gy * gy + gz * gz)
+                    best = min(best, flat[j, i] + gz * gz)
             least = min(least, math.sqrt(best) - reach[j])
         out[k] = least
     return out
