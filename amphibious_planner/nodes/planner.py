@@ -143,15 +143,16 @@ class Planner(Node):
         if problem:
             raise SystemExit(f'planner: invalid parameters: {problem}')
         self._config = planner_config(values)
+        try:
+            mounts = parse_sensor_transforms(strings(self, 'sensor_transforms'))
+        except ValueError as e:
+            raise SystemExit(f'planner: invalid parameters: {e}')
+        # every parameter is valid by now (a bad one is the one line above, nothing else)
         seconds = compile_kernels()
         self.get_logger().info(
             f'compiled kernels ready in {seconds:.1f} s' if COMPILED else
             'numba is not installed: the compiled kernels run as numpy (slower)')
         self._planner = HybridPlanner(self._config)
-        try:
-            mounts = parse_sensor_transforms(strings(self, 'sensor_transforms'))
-        except ValueError as e:
-            raise SystemExit(f'planner: invalid parameters: {e}')
         self._frames = SensorFrames(self.get_parameter('odom_frame').value,
                                     self.get_parameter('base_frame').value, mounts)
         self._tf = _TfMounts(self) if tf2_ros is not None else None
