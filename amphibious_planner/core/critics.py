@@ -391,7 +391,7 @@ class PredictedClearanceCritic(Critic):
         speed = np.sqrt((v ** 2).sum(axis=1))
         hold = np.minimum(np.maximum(self.hold_s, self.hold_distance /
                                      np.maximum(speed, 1e-9)), MAX_HOLD_S)
-        d = segment_distances(ends, a, hold[:, None] * v, self.compiled) - \
+        d = segment_distances(ends, a, hold[:, None] * v, compiled=False) - \
             (m.radii + self.radius)[None, :]
         return d.min(axis=1)
 

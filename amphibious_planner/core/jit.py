@@ -44,15 +44,14 @@ def kernel(signature: str) -> Callable:
             return f
         compiled = []
 
-        @functools.wraps(f)
-        def call(*args):
-            if not compiled:
-                compiled.append(numba.njit(signature, cache=True, nogil=True)(f))
-            return compiled[0](*args)
-
         def compile_now() -> None:
             if not compiled:
                 compiled.append(numba.njit(signature, cache=True, nogil=True)(f))
+
+        @functools.wraps(f)
+        def call(*args):
+            compile_now()
+            return compiled[0](*args)
 
         call.compile = compile_now
         _KERNELS.append(call)

@@ -320,6 +320,34 @@ def _near(points, centre, dims, reach):
     return out
 
 
+@helper
+def _verdict(means, rows, dims, largest, min_voxels, residual, flat, voxel, fit):
+    """
+    Judge the group ``means[rows]``: 0 an object (``fit``: centre, radius), 1 a pair, -1 not.
+
+    An object is no wider than ``largest`` (its box, and its diameter with half a voxel
+    added) and fills ``min_voxels``; one that bends but lies off its fit by more than
+    ``residual`` (RMS) is two side by side (1: to cut in two), or structure.
+    """
+    if _extent(means, rows) > largest or rows.shape[0] < min_voxels:
+        return -1
+    rms = _fit(means, rows, dims, largest, flat, fit)
+    if fit[dims + 1] > 0.5 and rms > residual:
+        return 1
+    return 0 if 2.0 * (fit[dims] + 0.5 * voxel) <= largest else -1
+
+
+@helper
+def _record(rows, fit, dims, voxel, kept_rows, ends, centres, radii, run, at):
+    """Keep object ``run``: its means' ``rows`` at ``at`` of ``kept_rows``; return the end."""
+    n = rows.shape[0]
+    kept_rows[at:at + n] = rows
+    ends[run] = at + n
+    centres[run] = fit[:dims]
+    radii[run] = fit[dims] + 0.5 * voxel
+    return at + n
+
+
 @kernel('Tuple((float64[:, :], float64[:], float64[:, :], int64[:]))'
         '(float64[:, :], float64[:], float64, float64, float64, int64, float64, int64,'
         ' float64, float64, int64)')
@@ -342,89 +370,52 @@ def _extract(cloud, centre, reach, voxel, merge, dims, largest, min_voxels, resi
     for i in range(m):
         order[first[labels[i]]] = i
         first[labels[i]] += 1
-    # the groups, and the halves of the groups cut in two, as runs of ``order`` rows
-    runs_start = np.empty(2 * m + 2, np.int64)
-    runs_end = np.empty(2 * m + 2, np.int64)
-    n_halves = 0
+    # the objects kept: their means' rows one after the other, where each ends, its fit
+    kept_rows = np.empty(m, np.int64)
+    ends = np.empty(m, np.int64)
+    centres = np.empty((m, dims))
+    radii = np.empty(m)
     runs = 0
-    split_start = np.empty(m + 1, np.int64)
-    split_end = np.empty(m + 1, np.int64)
-    n_split = 0
+    at = 0
     fit = np.empty(dims + 2)
-    centres = np.empty((2 * m + 2, dims))
-    radii = np.empty(2 * m + 2)
-    kept = np.zeros(2 * m + 2, np.bool_)
+    cut_start = np.empty(m, np.int64)           # the groups to cut in two
+    cut_end = np.empty(m, np.int64)
+    cuts = 0
     s = 0
     while s < m:
         e = s + 1
         while e < m and labels[order[e]] == labels[order[s]]:
             e += 1
-        rows = order[s:e]
-        n = e - s
-        extent = _extent(means, rows)
-        good = False
-        if extent <= largest and n >= min_voxels:
-            rms = _fit(means, rows, dims, largest, flat, fit)
-            bad = fit[dims + 1] > 0.5 and rms > residual
-            if bad and n >= 2 * min_voxels:
-                split_start[n_split] = s
-                split_end[n_split] = e
-                n_split += 1
-            elif not bad:
-                good = 2.0 * (fit[dims] + 0.5 * voxel) <= largest
-        if good:
-            runs_start[runs] = s
-            runs_end[runs] = e
-            centres[runs] = fit[:dims]
-            radii[runs] = fit[dims] + 0.5 * voxel
-            kept[runs] = True
+        verdict = _verdict(means, order[s:e], dims, largest, min_voxels, residual, flat, voxel,
+                           fit)
+        if verdict == 1 and e - s >= 2 * min_voxels:
+            cut_start[cuts], cut_end[cuts] = s, e
+            cuts += 1
+        elif verdict == 0:
+            at = _record(order[s:e], fit, dims, voxel, kept_rows, ends, centres, radii, runs, at)
             runs += 1
         s = e
-    # the halves after the groups, as numpy concatenates them
-    cut_rows = np.empty(m, np.int64)
-    for g in range(n_split):
-        rows = order[split_start[g]:split_end[g]]
+    # the halves of the groups cut in two after the groups, as numpy concatenates them
+    half_rows = np.empty(m, np.int64)
+    for g in range(cuts):
+        rows = order[cut_start[g]:cut_end[g]]
         second = _two_means(means, rows, dims, rounds)
         for half in range(2):
-            start = n_halves
+            n = 0
             for r in range(rows.shape[0]):
                 if second[r] == (half == 1):
-                    cut_rows[n_halves] = rows[r]
-                    n_halves += 1
-            if n_halves == start:
-                continue
-            hrows = cut_rows[start:n_halves]
-            n = n_halves - start
-            extent = _extent(means, hrows)
-            if extent <= largest and n >= min_voxels:
-                rms = _fit(means, hrows, dims, largest, flat, fit)
-                bad = fit[dims + 1] > 0.5 and rms > residual
-                if not bad and 2.0 * (fit[dims] + 0.5 * voxel) <= largest:
-                    runs_start[runs] = -1 - start       # a run of cut_rows
-                    runs_end[runs] = n_halves
-                    centres[runs] = fit[:dims]
-                    radii[runs] = fit[dims] + 0.5 * voxel
-                    kept[runs] = True
-                    runs += 1
-    count = 0
-    for r in range(runs):
-        s0 = runs_start[r]
-        count += runs_end[r] - (s0 if s0 >= 0 else -1 - s0)
-    members = np.empty((count, dims))
-    ends = np.empty(runs, np.int64)
-    at = 0
-    for r in range(runs):
-        s0 = runs_start[r]
-        if s0 >= 0:
-            src = order[s0:runs_end[r]]
-        else:
-            src = cut_rows[-1 - s0:runs_end[r]]
-        for i in range(src.shape[0]):
-            for k in range(dims):
-                members[at, k] = means[src[i], k]
-            at += 1
-        ends[r] = at
-    return centres[:runs].copy(), radii[:runs].copy(), members, ends
+                    half_rows[n] = rows[r]
+                    n += 1
+            if n and _verdict(means, half_rows[:n], dims, largest, min_voxels, residual, flat,
+                              voxel, fit) == 0:
+                at = _record(half_rows[:n], fit, dims, voxel, kept_rows, ends, centres, radii,
+                             runs, at)
+                runs += 1
+    members = np.empty((at, dims))
+    for i in range(at):
+        for k in range(dims):
+            members[i, k] = means[kept_rows[i], k]
+    return centres[:runs].copy(), radii[:runs].copy(), members, ends[:runs].copy()
 
 
 def candidates(cloud: np.ndarray, centre: np.ndarray, reach: float, voxel: float,
